@@ -1,0 +1,28 @@
+//! Core of pericell: the periodic cell, sphere packings and their generator,
+//! bond networks and their statistics.
+//!
+//! Conventions (see `shared/design.md`): SI units, tension positive, Voigt
+//! order `xx, yy, zz, yz, zx, xy` with engineering shears, cell matrix `H`
+//! whose columns are the edge vectors, and a bond's branch vector
+//! `x_j + H·k − x_i` with `k` the integer image shift.
+
+pub mod bonds;
+pub mod cell;
+pub mod error;
+pub mod generate;
+pub mod lattice;
+pub mod neighbors;
+pub mod packing;
+pub mod rng;
+pub mod voigt;
+
+pub use bonds::{Bond, BondNetwork, BondStats};
+pub use cell::PeriodicCell;
+pub use error::CoreError;
+pub use generate::{generate_packing, GenerationReport, PackingSpec};
+pub use packing::Packing;
+
+/// 3-vector of `f64` used throughout.
+pub type Vec3 = nalgebra::Vector3<f64>;
+/// 3×3 matrix of `f64` used throughout.
+pub type Mat3 = nalgebra::Matrix3<f64>;

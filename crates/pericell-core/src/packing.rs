@@ -1,0 +1,175 @@
+//! A periodic packing of spheres: the cell, centres and radii.
+
+use crate::{neighbors::pairs_within, CoreError, Mat3, PeriodicCell, Vec3};
+use serde::{Deserialize, Serialize};
+
+/// Spheres in a periodic cell. Centres always lie inside the cell
+/// (fractional coordinates in `[0, 1)`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Packing {
+    cell: PeriodicCell,
+    positions: Vec<Vec3>,
+    radii: Vec<f64>,
+}
+
+/// Overlaps of touching spheres, relative to the mean radius.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct OverlapStats {
+    /// Pairs whose spheres overlap.
+    pub contacts: usize,
+    /// Mean overlap `r_i + r_j − d` over overlapping pairs, divided by the mean radius.
+    pub mean: f64,
+    /// Largest overlap divided by the mean radius.
+    pub max: f64,
+}
+
+impl Packing {
+    /// A packing from centres and radii; centres are wrapped into the cell.
+    /// Refuses mismatched lengths, non-finite values and non-positive radii.
+    pub fn new(
+        cell: PeriodicCell,
+        positions: Vec<Vec3>,
+        radii: Vec<f64>,
+    ) -> Result<Self, CoreError> {
+        if positions.len() != radii.len() {
+            return Err(CoreError::InvalidParameter {
+                name: "radii",
+                value: radii.len() as f64,
+                reason: "needs one radius per position",
+            });
+        }
+        if positions.is_empty() {
+            return Err(CoreError::InvalidParameter {
+                name: "particles",
+                value: 0.0,
+                reason: "a packing needs at least one sphere",
+            });
+        }
+        if positions.iter().any(|x| x.iter().any(|v| !v.is_finite())) {
+            return Err(CoreError::NonFinite("sphere centres".into()));
+        }
+        if let Some(r) = radii.iter().find(|r| !(r.is_finite() && **r > 0.0)) {
+            return Err(CoreError::InvalidParameter {
+                name: "radius",
+                value: *r,
+                reason: "radii must be positive and finite",
+            });
+        }
+        let positions = positions.iter().map(|x| cell.wrap(x)).collect();
+        Ok(Self {
+            cell,
+            positions,
+            radii,
+        })
+    }
+
+    /// The periodic cell.
+    pub fn cell(&self) -> &PeriodicCell {
+        &self.cell
+    }
+
+    /// Sphere centres, inside the cell.
+    pub fn positions(&self) -> &[Vec3] {
+        &self.positions
+    }
+
+    /// Sphere radii.
+    pub fn radii(&self) -> &[f64] {
+        &self.radii
+    }
+
+    /// Number of spheres.
+    pub fn len(&self) -> usize {
+        self.positions.len()
+    }
+
+    /// Whether the packing has no spheres (never true for a valid packing).
+    pub fn is_empty(&self) -> bool {
+        self.positions.is_empty()
+    }
+
+    /// Mean radius.
+    pub fn mean_radius(&self) -> f64 {
+        self.radii.iter().sum::<f64>() / self.len() as f64
+    }
+
+    /// Largest radius.
+    pub fn max_radius(&self) -> f64 {
+        self.radii.iter().cloned().fold(0.0, f64::max)
+    }
+
+    /// Total sphere volume over cell volume (overlaps are not subtracted).
+    pub fn packing_fraction(&self) -> f64 {
+        let vs: f64 = self
+            .radii
+            .iter()
+            .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
+            .sum();
+        vs / self.cell.volume()
+    }
+
+    /// Rotate cell and spheres together by the rotation `r` (a rigid motion:
+    /// every bond keeps its length and image shift).
+    pub fn rotated(&self, r: &Mat3) -> Result<Self, CoreError> {
+        let cell = self.cell.transformed(r)?;
+        let positions = self.positions.iter().map(|x| r * x).collect();
+        Self::new(cell, positions, self.radii.clone())
+    }
+
+    /// Overlaps between touching spheres.
+    pub fn overlaps(&self) -> Result<OverlapStats, CoreError> {
+        let rmax = self.max_radius();
+        let rad = &self.radii;
+        let pairs = pairs_within(&self.cell, &self.positions, 2.0 * rmax, |i, j| {
+            rad[i] + rad[j]
+        })?;
+        let rm = self.mean_radius();
+        let mut sum = 0.0;
+        let mut max = 0.0f64;
+        for (i, j, _, b) in &pairs {
+            let o = rad[*i as usize] + rad[*j as usize] - b.norm();
+            sum += o;
+            max = max.max(o);
+        }
+        let contacts = pairs.len();
+        Ok(OverlapStats {
+            contacts,
+            mean: if contacts > 0 {
+                sum / contacts as f64 / rm
+            } else {
+                0.0
+            },
+            max: max / rm,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wraps_and_measures() {
+        let cell = PeriodicCell::cube(10.0).unwrap();
+        let p = Packing::new(
+            cell,
+            vec![Vec3::new(-1.0, 11.0, 5.0), Vec3::new(0.9, 1.0, 5.0)],
+            vec![1.0, 1.0],
+        )
+        .unwrap();
+        assert!((p.positions()[0] - Vec3::new(9.0, 1.0, 5.0)).norm() < 1e-12);
+        let o = p.overlaps().unwrap();
+        assert_eq!(o.contacts, 1);
+        assert!((o.mean - 0.1).abs() < 1e-9);
+        let phi = 2.0 * 4.0 / 3.0 * std::f64::consts::PI / 1000.0;
+        assert!((p.packing_fraction() - phi).abs() < 1e-12);
+    }
+
+    #[test]
+    fn refuses_bad_input() {
+        let cell = PeriodicCell::cube(10.0).unwrap();
+        assert!(Packing::new(cell.clone(), vec![Vec3::zeros()], vec![-1.0]).is_err());
+        assert!(Packing::new(cell.clone(), vec![Vec3::zeros()], vec![]).is_err());
+        assert!(Packing::new(cell, vec![Vec3::new(f64::NAN, 0.0, 0.0)], vec![1.0]).is_err());
+    }
+}

@@ -1,0 +1,1 @@
+//! Packing files, results, plots and VTK output.
