@@ -9,16 +9,21 @@
 //!    `F = k δ` on overlaps `δ = r_i + r_j − d`, strongly damped by FIRE
 //!    (fast inertial relaxation). The cube shrinks affinely under a servo on
 //!    the mean stress `p = (1/3V) Σ_c F_c d_c`: its strain per step is
-//!    `−ε̇_max · clamp(1 − p/p*, −1, 1)`, so it shrinks while the packing is
-//!    loose and stops when the skeleton carries the target pressure `p*`.
-//!    `p*` is chosen from the target mean overlap `δ̄*` as `p* = z N δ̄*/(3V)`
-//!    with `z = 6`, the coordination of a frictionless jammed packing.
-//!    Frictionless spheres compressed this way jam near random close packing
-//!    (φ ≈ 0.64 for equal spheres).
-//! 3. **Relaxation**: the cell is held and FIRE minimizes the contact energy
-//!    until the unbalanced force (mean |ΣF| per sphere over the mean contact
-//!    force) is below `force_tolerance`, leaving a nearly stress-free packing
-//!    with overlaps of order `δ̄*`.
+//!    `−ε̇_max · clamp(1 − p/p_c, 0, 1)`, until the packing carries `p_c`,
+//!    the pressure of a mean overlap `compaction_overlap` (10⁻² r, well past
+//!    jamming), estimated as `p = z N δ̄ / (3V)` with `z = 6`, the
+//!    coordination of a frictionless jammed packing. It then relaxes at that
+//!    size; if it turns out loose (the pressure was dynamic), compaction
+//!    resumes. Frictionless spheres compressed this way jam near random close
+//!    packing (φ ≈ 0.635 for equal spheres at the default rate; slower is
+//!    denser).
+//! 3. **Relaxation**: affine expansions towards the target mean overlap
+//!    (each aiming at a fifth of the current overlap, since a stretch `e`
+//!    lowers every overlap by about `2 e r`), each followed by a FIRE
+//!    minimization at a fixed cell; a step that unjams the packing is undone
+//!    halfway. It ends at a mean overlap within 1.5× `target_overlap`
+//!    (2·10⁻⁴ r), minimized until the unbalanced force (mean |ΣF| per sphere
+//!    over the mean contact force) is below `force_tolerance`.
 //!
 //! The force loop runs over a Verlet list built from a cell list (cost linear
 //! in N), in parallel per sphere with each sphere summing its own contacts in
@@ -53,12 +58,16 @@ pub struct PackingSpec {
 pub struct CompactionParams {
     /// Packing fraction of the initial random cloud. Default 0.3.
     pub initial_fraction: f64,
-    /// Target mean overlap over touching pairs, relative to `r`; sets the
-    /// servo pressure. Default 2·10⁻⁴.
+    /// Mean overlap over touching pairs (relative to `r`) at the end of the
+    /// compaction, well past jamming. Default 10⁻².
+    pub compaction_overlap: f64,
+    /// Mean overlap over touching pairs (relative to `r`) that the
+    /// relaxation aims at. Default 2·10⁻⁴.
     pub target_overlap: f64,
-    /// Largest cell strain per step during compaction. Default 2·10⁻⁴.
+    /// Largest cell strain per step during compaction (slower compaction packs denser). Default 10⁻⁴.
     pub max_strain_per_step: f64,
-    /// Unbalanced-force ratio that ends the relaxation. Default 10⁻⁴.
+    /// Unbalanced-force ratio that ends the relaxation. Default 10⁻² (the bonds of a
+    /// model are created stress-free, so residual contact forces do not matter).
     pub force_tolerance: f64,
     /// Step limit of each phase. Default 400 000.
     pub max_steps: usize,
@@ -68,9 +77,10 @@ impl Default for CompactionParams {
     fn default() -> Self {
         Self {
             initial_fraction: 0.3,
+            compaction_overlap: 1e-2,
             target_overlap: 2e-4,
-            max_strain_per_step: 2e-4,
-            force_tolerance: 1e-4,
+            max_strain_per_step: 1e-4,
+            force_tolerance: 1e-2,
             max_steps: 400_000,
         }
     }
@@ -117,6 +127,50 @@ pub struct GenerationReport {
     pub overlaps: OverlapStats,
 }
 
+impl CompactionParams {
+    fn validate(&self) -> Result<(), CoreError> {
+        let bad = |name, value, reason| {
+            Err(CoreError::InvalidParameter {
+                name,
+                value,
+                reason,
+            })
+        };
+        if !(self.initial_fraction > 0.0 && self.initial_fraction < 0.6) {
+            return bad(
+                "initial_fraction",
+                self.initial_fraction,
+                "must be in (0, 0.6)",
+            );
+        }
+        if !(self.target_overlap > 0.0 && self.target_overlap < self.compaction_overlap) {
+            return bad(
+                "target_overlap",
+                self.target_overlap,
+                "must be positive and below compaction_overlap",
+            );
+        }
+        if !(self.compaction_overlap > 0.0 && self.compaction_overlap < 0.1) {
+            return bad(
+                "compaction_overlap",
+                self.compaction_overlap,
+                "must be in (0, 0.1) mean radii",
+            );
+        }
+        if !(self.max_strain_per_step > 0.0 && self.max_strain_per_step < 0.01) {
+            return bad(
+                "max_strain_per_step",
+                self.max_strain_per_step,
+                "must be in (0, 0.01)",
+            );
+        }
+        if !(self.force_tolerance > 0.0 && self.force_tolerance.is_finite()) {
+            return bad("force_tolerance", self.force_tolerance, "must be positive");
+        }
+        Ok(())
+    }
+}
+
 impl PackingSpec {
     fn validate(&self) -> Result<(), CoreError> {
         if self.particles < 2 {
@@ -156,6 +210,8 @@ struct Fire {
 const FIRE_ALPHA0: f64 = 0.1;
 const FIRE_DELAY: usize = 5;
 const CHUNK: usize = 2048;
+/// Unbalanced-force ratio of the intermediate minimizations.
+const ROUGH: f64 = 2e-2;
 /// Verlet skin in mean radii.
 const SKIN: f64 = 0.3;
 
@@ -281,16 +337,14 @@ impl Compactor {
                     let j = nj[n] as usize;
                     let k = nk[n];
                     let b = edge * (s[j] + Vec3::new(k[0] as f64, k[1] as f64, k[2] as f64) - si);
-                    let reach = rho[i] + rho[j];
-                    let d2 = b.norm_squared();
-                    if d2 < reach * reach {
-                        let d = d2.sqrt();
-                        let delta = reach - d;
-                        c.force -= b * (delta / d);
-                        c.virial += delta * d;
-                        c.overlap += delta;
-                        c.contacts += 1;
-                    }
+                    // Branch-free: touching or not is a coin flip for the
+                    // branch predictor, and mispredictions cost more than a sqrt.
+                    let d = b.norm();
+                    let delta = (rho[i] + rho[j] - d).max(0.0);
+                    c.force -= b * (delta / d);
+                    c.virial += delta * d;
+                    c.overlap += delta;
+                    c.contacts += (delta > 0.0) as u32;
                 }
                 c
             })
@@ -317,58 +371,136 @@ impl Compactor {
     /// displacement since the last list build.
     fn fire_step(&mut self, fire: &mut Fire) -> f64 {
         let out = &self.out;
-        let pv: Vec<f64> = out
+        // P = F·v, |F|², |v|² in one pass over fixed chunks.
+        let sums: Vec<[f64; 3]> = out
             .par_chunks(CHUNK)
             .zip(self.v.par_chunks(CHUNK))
-            .map(|(o, v)| o.iter().zip(v).map(|(c, v)| c.force.dot(v)).sum::<f64>())
+            .map(|(o, v)| {
+                o.iter().zip(v).fold([0.0; 3], |a, (c, v)| {
+                    [
+                        a[0] + c.force.dot(v),
+                        a[1] + c.force.norm_squared(),
+                        a[2] + v.norm_squared(),
+                    ]
+                })
+            })
             .collect();
-        let power: f64 = pv.iter().sum();
-        let f2 = det_sum(out, |c| c.force.norm_squared());
-        let v2 = det_sum(&self.v, |v| v.norm_squared());
-        let (edge, dt) = (self.edge, fire.dt);
-        if power > 0.0 {
+        let [power, f2, v2] = sums
+            .iter()
+            .fold([0.0; 3], |a, s| [a[0] + s[0], a[1] + s[1], a[2] + s[2]]);
+        let edge = self.edge;
+        let (a, mix, restart) = if power > 0.0 {
+            fire.n_positive += 1;
             let mix = if f2 > 0.0 {
                 fire.alpha * (v2 / f2).sqrt()
             } else {
                 0.0
             };
             let a = fire.alpha;
-            self.v
-                .par_iter_mut()
-                .zip(out.par_iter())
-                .for_each(|(v, c)| *v = *v * (1.0 - a) + c.force * mix);
-            fire.n_positive += 1;
             if fire.n_positive > FIRE_DELAY {
                 fire.dt = (fire.dt * 1.1).min(fire.dt_max);
                 fire.alpha *= 0.99;
             }
+            (a, mix, false)
         } else {
             fire.n_positive = 0;
             fire.dt = (fire.dt * 0.5).max(fire.dt_min);
             fire.alpha = FIRE_ALPHA0;
-            self.s
-                .par_iter_mut()
-                .zip(self.v.par_iter_mut())
-                .for_each(|(s, v)| {
-                    *s -= *v * (0.5 * dt / edge);
-                    *v = Vec3::zeros();
-                });
-        }
+            (0.0, 0.0, true)
+        };
         let dt = fire.dt;
         let (mass, built) = (&self.mass, &self.s_built);
         let disp: Vec<f64> = self
             .s
-            .par_iter_mut()
-            .zip(self.v.par_iter_mut())
-            .zip(out.par_iter().zip(mass.par_iter()))
-            .zip(built.par_iter())
-            .map(|(((s, v), (c, m)), b)| {
-                *v += c.force * (dt / m);
-                *s += *v * (dt / edge);
-                (*s - *b).norm()
+            .par_chunks_mut(CHUNK)
+            .zip(self.v.par_chunks_mut(CHUNK))
+            .zip(out.par_chunks(CHUNK).zip(mass.par_chunks(CHUNK)))
+            .zip(built.par_chunks(CHUNK))
+            .map(|(((s, v), (o, m)), b)| {
+                let mut dmax = 0.0f64;
+                for i in 0..s.len() {
+                    if restart {
+                        // Uphill: step back half a step and stop.
+                        s[i] -= v[i] * (0.5 * dt / edge);
+                        v[i] = Vec3::zeros();
+                    } else {
+                        v[i] = v[i] * (1.0 - a) + o[i].force * mix;
+                    }
+                    v[i] += o[i].force * (dt / m[i]);
+                    s[i] += v[i] * (dt / edge);
+                    dmax = dmax.max((s[i] - b[i]).norm());
+                }
+                dmax
             })
             .collect();
         disp.iter().cloned().fold(0.0, f64::max)
+    }
+
+    /// Mean overlap over touching pairs and touching pairs per sphere.
+    fn contact_state(&self) -> (f64, f64) {
+        let osum = det_sum(&self.out, |c| c.overlap);
+        let contacts = det_sum(&self.out, |c| c.contacts as f64);
+        let mean = if contacts > 0.0 { osum / contacts } else { 0.0 };
+        (mean, contacts / self.out.len() as f64)
+    }
+
+    /// Scale the cube by `1 + strain` (affine: fractional coordinates kept).
+    fn scale(&mut self, strain: f64) -> Result<(), CoreError> {
+        self.edge *= 1.0 + strain;
+        if !self.edge.is_finite() || self.edge <= 0.0 {
+            return Err(CoreError::NonFinite("cell size during compaction".into()));
+        }
+        Ok(())
+    }
+
+    /// FIRE at a fixed cell until the unbalanced-force ratio is below `tol`
+    /// (checked every few steps) or the packing comes apart (pressure below
+    /// `p_floor`). Returns the steps taken and the final ratio.
+    fn minimize(
+        &mut self,
+        fire: &mut Fire,
+        tol: f64,
+        p_floor: f64,
+        max_steps: usize,
+    ) -> Result<(usize, f64), CoreError> {
+        fire.reset();
+        self.v.iter_mut().for_each(|v| *v = Vec3::zeros());
+        let mut step = 0;
+        loop {
+            self.forces();
+            if step % 10 == 0 {
+                let unb = self.unbalanced();
+                if !unb.is_finite() {
+                    return Err(CoreError::NonFinite("forces during relaxation".into()));
+                }
+                if unb < tol || step >= max_steps || self.pressure() < p_floor {
+                    return Ok((step, unb));
+                }
+            }
+            let disp = self.fire_step(fire);
+            if self.needs_rebuild(disp) {
+                self.rebuild()?;
+            }
+            step += 1;
+        }
+    }
+}
+
+impl Fire {
+    fn new(dt0: f64) -> Self {
+        Self {
+            dt: dt0,
+            dt_max: 4.0 * dt0,
+            dt_min: 0.02 * dt0,
+            alpha: FIRE_ALPHA0,
+            n_positive: 0,
+        }
+    }
+
+    fn reset(&mut self) {
+        self.dt = 0.25 * self.dt_max;
+        self.alpha = FIRE_ALPHA0;
+        self.n_positive = 0;
     }
 }
 
@@ -381,20 +513,7 @@ pub fn generate_packing(
     progress: &mut dyn FnMut(&GenerationProgress),
 ) -> Result<(Packing, GenerationReport), CoreError> {
     spec.validate()?;
-    if !(params.initial_fraction > 0.0 && params.initial_fraction < 0.6) {
-        return Err(CoreError::InvalidParameter {
-            name: "initial_fraction",
-            value: params.initial_fraction,
-            reason: "must be in (0, 0.6)",
-        });
-    }
-    if !(params.target_overlap > 0.0 && params.target_overlap < 0.1) {
-        return Err(CoreError::InvalidParameter {
-            name: "target_overlap",
-            value: params.target_overlap,
-            reason: "must be in (0, 0.1) mean radii",
-        });
-    }
+    params.validate()?;
     let n = spec.particles;
     let p = spec.polydispersity;
     let mut rr = RandomStream::new(spec.seed, Stream::Radii);
@@ -418,7 +537,8 @@ pub fn generate_packing(
         .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
         .sum();
     let edge = (solid / params.initial_fraction).cbrt();
-    if edge <= 2.0 * (2.0 * rho_max + SKIN) {
+    // The jammed cell must stay wider than twice the Verlet cutoff.
+    if (solid / 0.7).cbrt() <= 2.0 * (2.0 * rho_max + SKIN) {
         return Err(CoreError::InvalidParameter {
             name: "particles",
             value: n as f64,
@@ -444,87 +564,96 @@ pub fn generate_packing(
         nb_k: Vec::new(),
         rebuilds: 0,
     };
-    // Stable time step of the stiffest, lightest sphere with ~12 contacts.
-    let dt0 = 0.1 * rho_min.powf(1.5);
-    let mut fire = Fire {
-        dt: dt0,
-        dt_max: 4.0 * dt0,
-        dt_min: 0.02 * dt0,
-        alpha: FIRE_ALPHA0,
-        n_positive: 0,
-    };
+    // Stable time step of the lightest sphere (contact stiffness 1).
+    let mut fire = Fire::new(0.1 * rho_min.powf(1.5));
     c.rebuild()?;
-    let z = 6.0;
-    let target = |c: &Compactor| z * n as f64 * params.target_overlap / (3.0 * c.volume());
+    // p = z N δ̄ / (3V), z = 6 (isostatic frictionless coordination).
+    let pressure_for = |c: &Compactor, overlap: f64| 6.0 * n as f64 * overlap / (3.0 * c.volume());
 
-    // Compaction under the pressure servo.
-    let mut step = 0;
-    let mut settled = 0;
+    // 1. Dynamic compaction past jamming, to the overlap `compaction_overlap`,
+    //    after the random cloud's chance overlaps have been pushed apart. The
+    //    pressure during fast compaction is partly dynamic: if the minimized
+    //    packing turns out loose, compaction resumes.
+    let target = params.target_overlap;
+    let floor = |c: &Compactor| 0.02 * pressure_for(c, target);
+    let (mut step, _) = c.minimize(&mut fire, 1e-2, 0.05 * floor(&c), params.max_steps)?;
+    let mut relaxation_steps = 0;
     loop {
-        c.forces();
-        let pr = c.pressure() / target(&c);
-        let unb = c.unbalanced();
-        if step % 250 == 0 {
-            progress(&GenerationProgress {
-                phase: Phase::Compaction,
-                step,
-                packing_fraction: c.packing_fraction(),
-                pressure_ratio: pr,
-                unbalanced: unb,
-            });
-        }
-        if (pr - 1.0).abs() < 0.05 && unb < 0.05 {
-            settled += 1;
-            if settled > 50 {
+        loop {
+            c.forces();
+            let pr = c.pressure() / pressure_for(&c, params.compaction_overlap);
+            if step % 250 == 0 {
+                progress(&GenerationProgress {
+                    phase: Phase::Compaction,
+                    step,
+                    packing_fraction: c.packing_fraction(),
+                    pressure_ratio: pr,
+                    unbalanced: c.unbalanced(),
+                });
+            }
+            if pr >= 0.95 || step >= params.max_steps {
                 break;
             }
-        } else {
-            settled = 0;
+            let disp = c.fire_step(&mut fire);
+            c.scale(-params.max_strain_per_step * (1.0 - pr).clamp(0.0, 1.0))?;
+            if c.needs_rebuild(disp) {
+                c.rebuild()?;
+            }
+            step += 1;
         }
-        if step >= params.max_steps {
+        let f = floor(&c);
+        let (st, _) = c.minimize(&mut fire, ROUGH, f, params.max_steps)?;
+        relaxation_steps += st;
+        if c.pressure() >= f || step >= params.max_steps {
             break;
         }
-        let disp = c.fire_step(&mut fire);
-        let strain = -params.max_strain_per_step * (1.0 - pr).clamp(-1.0, 1.0);
-        c.edge *= 1.0 + strain;
-        if !c.edge.is_finite() {
-            return Err(CoreError::NonFinite("cell size during compaction".into()));
-        }
-        if c.needs_rebuild(disp) {
-            c.rebuild()?;
-        }
-        step += 1;
     }
     let compaction_steps = step;
 
-    // Relaxation at a fixed cell.
-    fire.dt = dt0;
-    fire.alpha = FIRE_ALPHA0;
-    fire.n_positive = 0;
-    c.v.iter_mut().for_each(|v| *v = Vec3::zeros());
-    let mut step = 0;
-    let unbalanced = loop {
-        c.forces();
-        let unb = c.unbalanced();
-        if step % 250 == 0 {
-            progress(&GenerationProgress {
-                phase: Phase::Relaxation,
-                step,
-                packing_fraction: c.packing_fraction(),
-                pressure_ratio: c.pressure() / target(&c),
-                unbalanced: unb,
-            });
+    // 2. Relaxation: minimize, then expand affinely towards the target mean
+    //    overlap and minimize again; a step that unjams the packing is
+    //    halved and retried from the compressed side.
+    let mut unbalanced;
+    let mut last_jammed_edge = c.edge;
+    let mut shrink = 1.0;
+    let mut rounds = 0;
+    loop {
+        let f = floor(&c);
+        let (st, unb) = c.minimize(&mut fire, ROUGH, f, params.max_steps)?;
+        relaxation_steps += st;
+        unbalanced = unb;
+        let (overlap, _) = c.contact_state();
+        let jammed = c.pressure() >= f;
+        progress(&GenerationProgress {
+            phase: Phase::Relaxation,
+            step: relaxation_steps,
+            packing_fraction: c.packing_fraction(),
+            pressure_ratio: c.pressure() / pressure_for(&c, target),
+            unbalanced,
+        });
+        rounds += 1;
+        if jammed && overlap <= 1.5 * target || rounds > 40 {
+            break;
         }
-        if unb < params.force_tolerance || step >= params.max_steps {
-            break unb;
+        if jammed {
+            last_jammed_edge = c.edge;
+            // Aim at a fifth of the way down (or the target), in log steps;
+            // an affine stretch e lowers every overlap by about 2 e ρ̄.
+            let aim = (overlap / 5.0).max(0.75 * target);
+            c.scale(shrink * (overlap - aim) / 2.0)?;
+        } else {
+            // Unjammed: go back halfway to the last jammed size.
+            shrink *= 0.5;
+            let e = c.edge;
+            c.scale((0.5 * (last_jammed_edge + e)) / e - 1.0)?;
         }
-        let disp = c.fire_step(&mut fire);
-        if c.needs_rebuild(disp) {
-            c.rebuild()?;
-        }
-        step += 1;
-    };
-    let relaxation_steps = step;
+        c.rebuild()?;
+    }
+    // Stop early should the packing come apart (it then has no overlaps).
+    let f = 0.01 * floor(&c);
+    let (st, unb) = c.minimize(&mut fire, params.force_tolerance, f, params.max_steps)?;
+    relaxation_steps += st;
+    unbalanced = unb;
     c.rebuild()?; // wraps and sorts by bin for locality downstream
 
     let r = spec.radius;
@@ -560,27 +689,17 @@ mod tests {
 
     #[test]
     fn dense_isotropic_and_nearly_stress_free() {
-        let (pk, rep) =
-            generate_packing(&spec(1000, 1, 0.0), &Default::default(), &mut |_| {}).unwrap();
-        assert_eq!(pk.len(), 1000);
-        assert!(
-            rep.packing_fraction >= 0.625,
-            "φ = {}",
-            rep.packing_fraction
-        );
-        assert!(
-            rep.overlaps.mean < 1e-3,
-            "mean overlap {}",
-            rep.overlaps.mean
-        );
+        // The quality targets of the foundation issue, at N = 2000.
+        let (pk, rep) = generate_packing(&spec(2000, 1, 0.0), &Default::default(), &mut |_| {})
+            .unwrap();
+        assert_eq!(pk.len(), 2000);
+        assert!(rep.packing_fraction >= 0.63, "φ = {}", rep.packing_fraction);
+        assert!(rep.overlaps.mean < 1e-3, "mean overlap {}", rep.overlaps.mean);
         assert!(rep.overlaps.max < 1e-2, "max overlap {}", rep.overlaps.max);
         let net = BondNetwork::build(&pk, 1.5).unwrap();
         let st = net.stats(&pk);
-        assert!(
-            st.fabric_anisotropy < 0.05,
-            "fabric {}",
-            st.fabric_anisotropy
-        );
+        assert!(st.fabric_anisotropy < 0.03, "fabric {}", st.fabric_anisotropy);
+        assert!(st.underbonded_particles.is_empty());
         assert!((pk.mean_radius() - 1e-3).abs() < 1e-15);
     }
 

@@ -11,6 +11,7 @@ pub mod cell;
 pub mod error;
 pub mod generate;
 pub mod lattice;
+pub mod law;
 pub mod neighbors;
 pub mod packing;
 pub mod rng;

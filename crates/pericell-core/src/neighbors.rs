@@ -103,6 +103,9 @@ fn wrap_bin(b: i64, n: usize) -> (usize, i32) {
     ((b - k * n) as usize, k as i32)
 }
 
+/// A pair `(i, j, k, branch)` with `branch = x_j + H k − x_i`.
+pub type ImagePair = (u32, u32, [i32; 3], Vec3);
+
 /// Every pair `i < j` whose image distance is below `cutoff(i, j)` (which
 /// must not exceed `max_cutoff`), as `(i, j, k, branch)` with
 /// `branch = x_j + H k − x_i`. Positions must lie inside the cell.
@@ -112,7 +115,7 @@ pub fn pairs_within(
     positions: &[Vec3],
     max_cutoff: f64,
     cutoff: impl Fn(usize, usize) -> f64 + Sync,
-) -> Result<Vec<(u32, u32, [i32; 3], Vec3)>, CoreError> {
+) -> Result<Vec<ImagePair>, CoreError> {
     use rayon::prelude::*;
     let frac: Vec<Vec3> = positions
         .iter()
@@ -120,7 +123,7 @@ pub fn pairs_within(
         .collect();
     let list = CellList::new(cell, &frac, max_cutoff)?;
     let h = *cell.h();
-    let per_particle: Vec<Vec<(u32, u32, [i32; 3], Vec3)>> = (0..positions.len())
+    let per_particle: Vec<Vec<ImagePair>> = (0..positions.len())
         .into_par_iter()
         .map(|i| {
             let mut out = Vec::new();

@@ -55,7 +55,19 @@ impl Packing {
                 reason: "radii must be positive and finite",
             });
         }
-        let positions = positions.iter().map(|x| cell.wrap(x)).collect();
+        // Centres already inside are kept bit for bit (a round trip through
+        // fractional coordinates could move them by an ulp).
+        let positions = positions
+            .iter()
+            .map(|x| {
+                let s = cell.to_fractional(x);
+                if s.iter().all(|v| (0.0..1.0).contains(v)) {
+                    *x
+                } else {
+                    cell.wrap(x)
+                }
+            })
+            .collect();
         Ok(Self {
             cell,
             positions,

@@ -1,1 +1,32 @@
-//! Packing files, results, plots and VTK output.
+//! Packing files, result tables, plots and VTK output of pericell.
+//!
+//! - [`spherepack`]: YADE's `SpherePack` text format (periodic packings),
+//!   bitwise round trips, triclinic cells carried in a YADE user-data line;
+//! - [`meta`]: the `<stem>.meta.json` file written beside a packing;
+//! - [`table`]: incremental CSV tables and atomic JSON files, so that an
+//!   interrupted run keeps what it computed;
+//! - [`plot`]: line plots, histograms and grids of them as PNG or SVG, with
+//!   a bundled font so output does not depend on the machine;
+//! - [`vtk`]: VTK XML files (particles, bonds, cell box, time collections)
+//!   for ParaView.
+//!
+//! Every function returns [`IoError`], whose message names the file and,
+//! for parse errors, the line, and says what to change.
+
+pub mod error;
+mod fmt;
+pub mod meta;
+pub mod plot;
+pub mod spherepack;
+pub mod table;
+pub mod vtk;
+
+pub use error::{IoError, SpherePackProblem};
+pub use meta::{meta_path, now_epoch_seconds, read_meta, write_meta, PackingMeta, META_VERSION};
+pub use plot::{Figure, Histogram, LegendPosition, LinePlot, Panel, Series, SeriesStyle};
+pub use spherepack::{
+    parse_spherepack, read_spherepack, render_spherepack, write_spherepack,
+    write_spherepack_for_yade,
+};
+pub use table::{write_json, write_text_atomic, TableWriter};
+pub use vtk::{write_bonds, write_cell_box, write_collection, write_particles};

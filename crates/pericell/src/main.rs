@@ -1,1 +1,58 @@
-fn main() {}
+//! `pericell`: calibrate bonded particle models of quasi-brittle materials
+//! with periodic cells. `main` only parses arguments, sets up logging and
+//! the thread pool, and prints a one-line error; each command lives in its
+//! own module.
+
+mod cmd_inspect;
+mod cmd_pack;
+mod progress;
+
+use clap::{Parser, Subcommand};
+
+/// Calibrate bonded particle (DEM) models of concrete and rock with periodic cells.
+#[derive(Parser, Debug)]
+#[command(name = "pericell", version, about, long_about = None)]
+struct Cli {
+    /// Worker threads (default: all cores).
+    #[arg(long, global = true)]
+    threads: Option<usize>,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Generate dense random sphere packings in a periodic cube.
+    Pack(cmd_pack::PackArgs),
+    /// Bond a packing and print the statistics of its bond network.
+    Inspect(cmd_inspect::InspectArgs),
+}
+
+fn run(cli: Cli) -> anyhow::Result<()> {
+    if let Some(t) = cli.threads {
+        anyhow::ensure!(t >= 1, "--threads must be at least 1");
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(t)
+            .build_global()
+            .map_err(|e| anyhow::anyhow!("cannot start {t} threads: {e}"))?;
+    }
+    match cli.command {
+        Command::Pack(a) => cmd_pack::run(a),
+        Command::Inspect(a) => cmd_inspect::run(a),
+    }
+}
+
+fn main() {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_env("PERICELL_LOG")
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    if let Err(e) = run(Cli::parse()) {
+        let msg = format!("{e:#}").replace('\n', " ");
+        eprintln!("error: {msg}");
+        std::process::exit(1);
+    }
+}

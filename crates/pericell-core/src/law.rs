@@ -1,0 +1,388 @@
+//! Bond constitutive laws (paper §2, Fig. 3; design.md §2).
+//!
+//! A law maps a bond's strains to its stresses and updates its history. The
+//! engine owns the kinematics: it passes the normal strain
+//! `ε_N = (l − l0)/l0` and the *trial elastic* shear strain vector (the last
+//! elastic shear strain carried with the rotating bond frame plus this
+//! step's increment); the law returns the stresses and writes back the
+//! elastic shear strain after any plastic return. Energies are densities per
+//! unit bond volume `A l0`.
+//!
+//! Laws are used through static dispatch (`Engine<L: BondLaw>`), so the hot
+//! loop has no virtual calls.
+
+use crate::{CoreError, Vec3};
+use serde::{de::DeserializeOwned, Deserialize, Serialize};
+use std::fmt::Debug;
+
+/// Stresses and energy densities of one bond after an update.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct BondResponse {
+    /// Normal stress `σ_N` (Pa, tension positive).
+    pub normal: f64,
+    /// Shear stress vector `σ_T` (Pa), perpendicular to the bond.
+    pub shear: Vec3,
+    /// Elastic energy stored per unit bond volume (J/m³).
+    pub stored: f64,
+    /// Energy dissipated by damage in this update (J/m³).
+    pub damage_dissipation: f64,
+    /// Energy dissipated by plastic slip in this update (J/m³).
+    pub plastic_dissipation: f64,
+}
+
+/// A bond constitutive law.
+pub trait BondLaw: Send + Sync + Clone + Debug {
+    /// History variables of one bond.
+    type State: Copy + Default + Send + Sync + Debug + PartialEq + Serialize + DeserializeOwned;
+    /// Elastic normal and shear moduli `(E_b, G_b)` of an intact bond; they
+    /// set the critical time step and the controller's first stiffness.
+    fn moduli(&self) -> (f64, f64);
+    /// Update `state` for normal strain `eps_n` and trial elastic shear
+    /// strain `shear` (overwritten with the elastic shear strain after the
+    /// return).
+    fn update(&self, state: &mut Self::State, eps_n: f64, shear: &mut Vec3) -> BondResponse;
+    /// Damage `ω ∈ [0, 1]` of a bond.
+    fn damage(&self, state: &Self::State) -> f64;
+    /// Whether a bond carries no tension any more.
+    fn is_broken(&self, state: &Self::State) -> bool {
+        self.damage(state) >= 1.0
+    }
+}
+
+/// Linear elastic bond: `σ_N = E_b ε_N`, `σ_T = G_b ε_T`. Never damages.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ElasticLaw {
+    /// Normal modulus `E_b` (Pa).
+    pub young: f64,
+    /// Shear modulus `G_b` (Pa).
+    pub shear: f64,
+}
+
+impl BondLaw for ElasticLaw {
+    type State = ();
+    fn moduli(&self) -> (f64, f64) {
+        (self.young, self.shear)
+    }
+    fn update(&self, _: &mut (), eps_n: f64, shear: &mut Vec3) -> BondResponse {
+        BondResponse {
+            normal: self.young * eps_n,
+            shear: *shear * self.shear,
+            stored: 0.5 * (self.young * eps_n * eps_n + self.shear * shear.norm_squared()),
+            ..Default::default()
+        }
+    }
+    fn damage(&self, _: &()) -> f64 {
+        0.0
+    }
+}
+
+/// The default law of the paper (Fig. 3, YADE's CPM with linear softening
+/// and no rate terms): bilinear tensile damage and Mohr–Coulomb shear
+/// plasticity with damaged cohesion.
+///
+/// * damage driver `κ = max ε_N` over the history;
+/// * `ω = 1 − (ε0/κ)(εf − κ)/(εf − ε0)` for `ε0 < κ < εf`, 0 below, 1 above;
+/// * `σ_N = (1 − ω) E_b ε_N` in tension, `E_b ε_N` in compression (cracks close);
+/// * shear yield radius `max(0, c0 (1 − ω) − σ_N tan φ)`, radial return.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct DamagePlasticLaw {
+    /// Normal modulus `E_b` (Pa).
+    pub young: f64,
+    /// Shear modulus `G_b` (Pa).
+    pub shear: f64,
+    /// Elastic limit tensile strain `ε0`.
+    pub eps0: f64,
+    /// Tensile strain at full damage `εf > ε0`.
+    pub epsf: f64,
+    /// Initial cohesion `c0` (Pa).
+    pub cohesion: f64,
+    /// Friction angle `φ` (radians).
+    pub friction_angle: f64,
+}
+
+/// History of a [`DamagePlasticLaw`] bond.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct DamageState {
+    /// Largest normal strain reached.
+    pub kappa: f64,
+    /// Damage.
+    pub omega: f64,
+    /// Accumulated plastic slip `Σ |Δε_T^pl|`.
+    pub slip: f64,
+}
+
+impl DamagePlasticLaw {
+    /// Checks the admissible ranges; the error names the parameter.
+    pub fn validate(&self) -> Result<(), CoreError> {
+        let bad = |name, value, reason| {
+            Err(CoreError::InvalidParameter {
+                name,
+                value,
+                reason,
+            })
+        };
+        if !(self.young.is_finite() && self.young > 0.0) {
+            return bad("young_bond", self.young, "E_b must be positive (Pa)");
+        }
+        if !(self.shear.is_finite() && self.shear >= 0.0) {
+            return bad("shear_bond", self.shear, "G_b must be ≥ 0 (Pa)");
+        }
+        if !(self.eps0.is_finite() && self.eps0 > 0.0) {
+            return bad("eps0", self.eps0, "ε0 must be positive");
+        }
+        if !(self.epsf.is_finite() && self.epsf > self.eps0) {
+            return bad("epsf", self.epsf, "εf must exceed ε0");
+        }
+        if !(self.cohesion.is_finite() && self.cohesion >= 0.0) {
+            return bad("cohesion", self.cohesion, "c0 must be ≥ 0 (Pa)");
+        }
+        if !(0.0..std::f64::consts::FRAC_PI_2).contains(&self.friction_angle) {
+            return bad(
+                "friction_angle",
+                self.friction_angle,
+                "φ must be in [0°, 90°)",
+            );
+        }
+        Ok(())
+    }
+
+    /// Damage for the driver `κ`.
+    pub fn omega(&self, kappa: f64) -> f64 {
+        if kappa <= self.eps0 {
+            0.0
+        } else if kappa >= self.epsf {
+            1.0
+        } else {
+            1.0 - (self.eps0 / kappa) * (self.epsf - kappa) / (self.epsf - self.eps0)
+        }
+    }
+}
+
+impl BondLaw for DamagePlasticLaw {
+    type State = DamageState;
+
+    fn moduli(&self) -> (f64, f64) {
+        (self.young, self.shear)
+    }
+
+    fn update(&self, st: &mut DamageState, eps_n: f64, shear: &mut Vec3) -> BondResponse {
+        let e = self.young;
+        let mut out = BondResponse::default();
+        if eps_n > st.kappa && st.omega < 1.0 {
+            let k_old = st.kappa.max(self.eps0);
+            let k_new = eps_n.min(self.epsf);
+            st.kappa = eps_n;
+            let w_new = self.omega(eps_n);
+            // Y = ½ E κ_old κ_new makes Σ Y Δω exact for this ω(κ): the
+            // total is the area ½ E ε0 εf under the bilinear curve.
+            if w_new > st.omega && k_new > k_old {
+                out.damage_dissipation = 0.5 * e * k_old * k_new * (w_new - st.omega);
+            }
+            st.omega = w_new;
+        } else if eps_n > st.kappa {
+            st.kappa = eps_n;
+        }
+        let sn = if eps_n > 0.0 {
+            (1.0 - st.omega) * e * eps_n
+        } else {
+            e * eps_n
+        };
+        let stored_n = 0.5 * sn * eps_n;
+        let g = self.shear;
+        let mut st_vec = *shear * g;
+        let radius = (self.cohesion * (1.0 - st.omega) - sn * self.friction_angle.tan()).max(0.0);
+        let trial = st_vec.norm();
+        if trial > radius && g > 0.0 {
+            let returned = if trial > 0.0 {
+                st_vec * (radius / trial)
+            } else {
+                st_vec
+            };
+            let dslip = (trial - radius) / g;
+            st.slip += dslip;
+            out.plastic_dissipation = radius * dslip;
+            st_vec = returned;
+            *shear = returned / g;
+        }
+        out.normal = sn;
+        out.shear = st_vec;
+        out.stored = stored_n
+            + if g > 0.0 {
+                0.5 * st_vec.norm_squared() / g
+            } else {
+                0.0
+            };
+        out
+    }
+
+    fn damage(&self, st: &DamageState) -> f64 {
+        st.omega
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn law() -> DamagePlasticLaw {
+        DamagePlasticLaw {
+            young: 30e9,
+            shear: 9e9,
+            eps0: 1e-4,
+            epsf: 1e-3,
+            cohesion: 3e6,
+            friction_angle: 0.5,
+        }
+    }
+
+    /// Bilinear envelope: E ε up to ε0, linear to zero at εf.
+    fn envelope(l: &DamagePlasticLaw, eps: f64) -> f64 {
+        if eps <= l.eps0 {
+            l.young * eps
+        } else if eps >= l.epsf {
+            0.0
+        } else {
+            l.young * l.eps0 * (l.epsf - eps) / (l.epsf - l.eps0)
+        }
+    }
+
+    #[test]
+    fn tension_follows_the_bilinear_curve_and_dissipates_its_area() {
+        let l = law();
+        let mut st = DamageState::default();
+        let mut dissipated = 0.0;
+        let n = 2000;
+        for k in 1..=n {
+            let eps = 1.2e-3 * k as f64 / n as f64;
+            let r = l.update(&mut st, eps, &mut Vec3::zeros());
+            dissipated += r.damage_dissipation;
+            let want = envelope(&l, eps);
+            assert!(
+                (r.normal - want).abs() <= 1e-9 * l.young * l.eps0,
+                "ε={eps}"
+            );
+        }
+        assert_eq!(st.omega, 1.0);
+        let area = 0.5 * l.young * l.eps0 * l.epsf;
+        assert!(
+            (dissipated - area).abs() < 1e-9 * area,
+            "{dissipated} vs {area}"
+        );
+    }
+
+    #[test]
+    fn secant_unloading_reloading_and_linear_compression() {
+        let l = law();
+        let mut st = DamageState::default();
+        let peak = 4e-4;
+        let s_peak = l.update(&mut st, peak, &mut Vec3::zeros()).normal;
+        let w = st.omega;
+        assert!(w > 0.0 && w < 1.0);
+        for eps in [3e-4, 1e-4, 0.0, 2e-4, 4e-4] {
+            let r = l.update(&mut st, eps, &mut Vec3::zeros());
+            assert!(
+                (r.normal - s_peak * eps / peak).abs() < 1e-6,
+                "secant at {eps}"
+            );
+            assert_eq!(r.damage_dissipation, 0.0);
+            assert_eq!(st.omega, w, "no damage growth below κ");
+        }
+        let r = l.update(&mut st, -2e-4, &mut Vec3::zeros());
+        assert_eq!(r.normal, -l.young * 2e-4, "compression is undamaged");
+        assert!((r.stored - 0.5 * l.young * 4e-8).abs() < 1e-9);
+    }
+
+    #[test]
+    fn shear_yields_at_damaged_mohr_coulomb_radius() {
+        let l = law();
+        for eps_n in [-2e-4, -5e-5, 0.0, 5e-5] {
+            let mut st = DamageState::default();
+            let sn = l.young * eps_n;
+            let radius = (l.cohesion - sn * l.friction_angle.tan()).max(0.0);
+            let dir = Vec3::new(0.0, 0.6, 0.8);
+            let mut shear = dir * (3.0 * radius / l.shear);
+            let r = l.update(&mut st, eps_n, &mut shear);
+            assert!(
+                (r.shear.norm() - radius).abs() < 1e-6 * radius,
+                "εN={eps_n}"
+            );
+            assert!((r.shear.normalize() - dir).norm() < 1e-12);
+            assert!((shear * l.shear - r.shear).norm() < 1e-6);
+            assert!((st.slip - 2.0 * radius / l.shear).abs() < 1e-12);
+            assert!((r.plastic_dissipation - radius * 2.0 * radius / l.shear).abs() < 1e-3);
+        }
+        // Below the radius: elastic.
+        let mut st = DamageState::default();
+        let mut shear = Vec3::new(1e-5, 0.0, 0.0);
+        let r = l.update(&mut st, 0.0, &mut shear);
+        assert_eq!(r.shear, Vec3::new(l.shear * 1e-5, 0.0, 0.0));
+        assert_eq!(r.plastic_dissipation, 0.0);
+    }
+
+    #[test]
+    fn damaged_cohesion_and_friction_after_full_damage() {
+        let l = law();
+        let mut st = DamageState::default();
+        l.update(&mut st, 5e-4, &mut Vec3::zeros());
+        let w = st.omega;
+        let mut shear = Vec3::new(1e-2, 0.0, 0.0);
+        let r = l.update(&mut st, 0.0, &mut shear);
+        assert!((r.shear.norm() - l.cohesion * (1.0 - w)).abs() < 1e-6);
+        // Full damage: no tension, no cohesion; friction only in compression.
+        l.update(&mut st, 2e-3, &mut Vec3::zeros());
+        assert!(l.is_broken(&st));
+        let mut shear = Vec3::new(1e-2, 0.0, 0.0);
+        let r = l.update(&mut st, 1e-4, &mut shear);
+        assert_eq!(r.normal, 0.0);
+        assert_eq!(r.shear.norm(), 0.0);
+        let mut shear = Vec3::new(1e-2, 0.0, 0.0);
+        let r = l.update(&mut st, -1e-4, &mut shear);
+        let sn = -l.young * 1e-4;
+        assert_eq!(r.normal, sn);
+        assert!((r.shear.norm() + sn * l.friction_angle.tan()).abs() < 1e-6);
+    }
+
+    #[test]
+    fn plastic_slip_on_reversal_is_counted_both_ways() {
+        let l = law();
+        let mut st = DamageState::default();
+        let rad = l.cohesion;
+        let mut shear = Vec3::new(2.0 * rad / l.shear, 0.0, 0.0);
+        l.update(&mut st, 0.0, &mut shear);
+        let s1 = st.slip;
+        assert!((s1 - rad / l.shear).abs() < 1e-15);
+        // Reverse by 3 radii: elastic back through zero, then slips by 1 radius.
+        shear -= Vec3::new(3.0 * rad / l.shear, 0.0, 0.0);
+        let r = l.update(&mut st, 0.0, &mut shear);
+        assert!((r.shear.x + rad).abs() < 1e-6);
+        assert!((st.slip - 2.0 * rad / l.shear).abs() < 1e-15);
+    }
+
+    #[test]
+    fn elastic_law_is_linear() {
+        let l = ElasticLaw {
+            young: 2.0,
+            shear: 0.5,
+        };
+        let mut shear = Vec3::new(0.0, 1.0, 0.0);
+        let r = l.update(&mut (), 0.1, &mut shear);
+        assert_eq!(r.normal, 0.2);
+        assert_eq!(r.shear, Vec3::new(0.0, 0.5, 0.0));
+        assert!((r.stored - (0.5 * 2.0 * 0.01 + 0.5 * 0.5)).abs() < 1e-15);
+    }
+
+    #[test]
+    fn validation_names_the_parameter() {
+        let mut l = law();
+        l.epsf = 0.5e-4;
+        let e = l.validate().unwrap_err().to_string();
+        assert!(e.contains("epsf"), "{e}");
+        let mut l = law();
+        l.friction_angle = 2.0;
+        assert!(l
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("friction_angle"));
+    }
+}

@@ -1,0 +1,372 @@
+//! Numbering of the unknowns and assembly of the periodic stiffness matrix.
+//!
+//! The unknowns are the DOFs of the surviving particles ("nodes"; 6 or 3
+//! each, see [`Dofs`]) and the 6 Voigt macro-strains `e`. Summing the bond
+//! energies `½ Δu_cᵀ M Δu_c` with `Δu_c = Q_i x_i + Q_j x_j + G(Hk) e`
+//! (see [`crate::kinematics`]) gives the quadratic form
+//!
+//! `W = ½ [x; e]ᵀ [[K_uu, K_uE], [K_Eu, K_EE]] [x; e]`.
+//!
+//! `K_uu` is block-sparse with one `b×b` block per node pair joined by a bond
+//! and is stored as its block-lower part (full diagonal blocks) in scalar
+//! CSC form, the input of the sparse Cholesky. `K_uE` is dense (`ndof × 6`,
+//! column-major) and `K_EE` is 6×6.
+//!
+//! Rotations are scaled to `θ̃ = s θ` with `s` half the mean bond length, so
+//! that every DOF has the unit of length and the blocks are balanced. The
+//! three translations of one node (the fixed node) are constrained to zero
+//! by zeroing their rows and columns and putting a representative stiffness
+//! on their diagonal: the equations decouple with solution 0, the same as
+//! removing the DOFs, while keeping the block structure uniform.
+
+use crate::{
+    kinematics::{BondGeometry, Mat36},
+    mechanisms::{Dofs, Survivors},
+};
+use nalgebra::{Matrix6, Vector6};
+
+/// Marks a particle that is not a node.
+pub(crate) const NO_NODE: u32 = u32::MAX;
+
+/// Where a block lives in the scalar CSC value array: entry `(r, c)` of the
+/// block is at `base + c · stride + r`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Slot {
+    pub base: usize,
+    pub stride: usize,
+}
+
+impl Slot {
+    #[inline]
+    pub fn at(self, r: usize, c: usize) -> usize {
+        self.base + c * self.stride + r
+    }
+}
+
+/// A bond between two nodes, with its block slots.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct NodeBond {
+    /// Index into the bond geometry list.
+    pub geom: usize,
+    pub ni: usize,
+    pub nj: usize,
+    pub slot_ii: Slot,
+    pub slot_jj: Slot,
+    /// The block `(max(ni, nj), min(ni, nj))` (unused when `ni == nj`).
+    pub slot_off: Slot,
+}
+
+/// The numbering and the sparsity pattern of one system.
+#[derive(Debug, Clone)]
+pub(crate) struct Layout {
+    /// DOFs per node.
+    pub b: usize,
+    /// Node → particle id.
+    pub node_particle: Vec<u32>,
+    /// Particle id → node, or [`NO_NODE`].
+    pub particle_node: Vec<u32>,
+    /// The node whose translations are fixed.
+    pub fixed: usize,
+    /// Rotation scale `s` (m): the unknowns are `s θ`.
+    pub rot_scale: f64,
+    pub bonds: Vec<NodeBond>,
+    /// Block-lower pattern: block column `q` holds block rows
+    /// `brow[bcol_ptr[q]..bcol_ptr[q+1]]`, ascending, the first being `q`.
+    pub bcol_ptr: Vec<usize>,
+    pub brow: Vec<usize>,
+    /// Scalar CSC pattern of the same blocks.
+    pub col_ptr: Vec<usize>,
+    pub row_idx: Vec<usize>,
+}
+
+/// The numerical system for one pair of bond moduli.
+#[derive(Debug, Clone)]
+pub(crate) struct Assembled {
+    /// Values of `K_uu` on [`Layout::row_idx`].
+    pub values: Vec<f64>,
+    /// `K_uE`, `ndof × 6`, column-major.
+    pub k_ue: Vec<f64>,
+    /// `K_EE`.
+    pub k_ee: Matrix6<f64>,
+}
+
+impl Layout {
+    /// Number the survivors and build the block pattern.
+    pub fn new(geoms: &[BondGeometry], survivors: &Survivors, dofs: Dofs) -> Self {
+        let b = dofs.per_particle();
+        let mut particle_node = vec![NO_NODE; survivors.alive.len()];
+        let mut node_particle = Vec::new();
+        for (p, &a) in survivors.alive.iter().enumerate() {
+            if a {
+                particle_node[p] = node_particle.len() as u32;
+                node_particle.push(p as u32);
+            }
+        }
+        let n = node_particle.len();
+        let mut pairs: Vec<(usize, usize)> = Vec::new();
+        let mut live = Vec::new();
+        let mut len_sum = 0.0;
+        for (g, bg) in geoms.iter().enumerate() {
+            let (ni, nj) = (particle_node[bg.i as usize], particle_node[bg.j as usize]);
+            if ni == NO_NODE || nj == NO_NODE {
+                continue;
+            }
+            let (ni, nj) = (ni as usize, nj as usize);
+            live.push((g, ni, nj));
+            len_sum += bg.length;
+            if ni != nj {
+                pairs.push((ni.min(nj), ni.max(nj)));
+            }
+        }
+        let rot_scale = if live.is_empty() {
+            1.0
+        } else {
+            0.5 * len_sum / live.len() as f64
+        };
+        // Block columns: the diagonal plus every bonded pair below it.
+        pairs.extend((0..n).map(|q| (q, q)));
+        pairs.sort_unstable();
+        pairs.dedup();
+        let mut bcol_ptr = vec![0usize; n + 1];
+        for &(q, _) in &pairs {
+            bcol_ptr[q + 1] += 1;
+        }
+        for q in 0..n {
+            bcol_ptr[q + 1] += bcol_ptr[q];
+        }
+        let brow: Vec<usize> = pairs.iter().map(|&(_, p)| p).collect();
+        // Scalar pattern: column q b + c holds, for each block row p, rows
+        // p b .. p b + b.
+        let mut col_ptr = Vec::with_capacity(n * b + 1);
+        let mut row_idx = Vec::with_capacity(brow.len() * b * b);
+        col_ptr.push(0);
+        for q in 0..n {
+            let rows = &brow[bcol_ptr[q]..bcol_ptr[q + 1]];
+            for _c in 0..b {
+                for &p in rows {
+                    row_idx.extend(p * b..p * b + b);
+                }
+                col_ptr.push(row_idx.len());
+            }
+        }
+        let slot = |p: usize, q: usize| -> Slot {
+            // Block (p, q), p ≥ q.
+            let rows = &brow[bcol_ptr[q]..bcol_ptr[q + 1]];
+            let k = rows.binary_search(&p).expect("block in pattern");
+            Slot {
+                base: b * b * bcol_ptr[q] + k * b,
+                stride: rows.len() * b,
+            }
+        };
+        let bonds = live
+            .iter()
+            .map(|&(g, ni, nj)| NodeBond {
+                geom: g,
+                ni,
+                nj,
+                slot_ii: slot(ni, ni),
+                slot_jj: slot(nj, nj),
+                slot_off: slot(ni.max(nj), ni.min(nj)),
+            })
+            .collect();
+        Self {
+            b,
+            node_particle,
+            particle_node,
+            fixed: 0,
+            rot_scale,
+            bonds,
+            bcol_ptr,
+            brow,
+            col_ptr,
+            row_idx,
+        }
+    }
+
+    /// Number of nodes.
+    pub fn nodes(&self) -> usize {
+        self.node_particle.len()
+    }
+
+    /// Number of particle DOFs (including the three fixed ones).
+    pub fn ndof(&self) -> usize {
+        self.nodes() * self.b
+    }
+
+    /// The slot of the diagonal block of node `q`.
+    pub fn diagonal_slot(&self, q: usize) -> Slot {
+        let b = self.b;
+        Slot {
+            base: b * b * self.bcol_ptr[q],
+            stride: (self.bcol_ptr[q + 1] - self.bcol_ptr[q]) * b,
+        }
+    }
+
+    /// The operators `Q_i`, `Q_j` of a bond in scaled DOFs (first `b`
+    /// columns used), with the fixed node's translations zeroed.
+    pub fn operators(&self, nb: &NodeBond, g: &BondGeometry) -> (Mat36, Mat36) {
+        let mut qi = Mat36::zeros();
+        let mut qj = Mat36::zeros();
+        for k in 0..3 {
+            qi[(k, k)] = -1.0;
+            qj[(k, k)] = 1.0;
+        }
+        if self.b == 6 {
+            let s = g.lever() / self.rot_scale;
+            qi.fixed_view_mut::<3, 3>(0, 3).copy_from(&s);
+            qj.fixed_view_mut::<3, 3>(0, 3).copy_from(&s);
+        }
+        for (q, n) in [(&mut qi, nb.ni), (&mut qj, nb.nj)] {
+            if n == self.fixed {
+                q.fixed_view_mut::<3, 3>(0, 0).fill(0.0);
+            }
+        }
+        (qi, qj)
+    }
+
+    /// Assemble `K_uu`, `K_uE`, `K_EE` for the bond moduli `E_b`, `G_b`.
+    pub fn assemble(&self, geoms: &[BondGeometry], young: f64, shear: f64) -> Assembled {
+        let b = self.b;
+        let ndof = self.ndof();
+        let mut values = vec![0.0; self.row_idx.len()];
+        let mut k_ue = vec![0.0; ndof * 6];
+        let mut k_ee = Matrix6::<f64>::zeros();
+        for nb in &self.bonds {
+            let g = &geoms[nb.geom];
+            let m = g.material(young, shear);
+            let ge = g.image_strain();
+            let (qi, qj) = self.operators(nb, g);
+            let mg = m * ge;
+            k_ee += ge.transpose() * mg;
+            if nb.ni == nb.nj {
+                let q = qi + qj;
+                let kqq = q.transpose() * m * q;
+                add_diagonal(&mut values, nb.slot_ii, &kqq, b);
+                add_coupling(&mut k_ue, ndof, nb.ni * b, &(q.transpose() * mg), b);
+                continue;
+            }
+            let mqi = m * qi;
+            let mqj = m * qj;
+            add_diagonal(&mut values, nb.slot_ii, &(qi.transpose() * mqi), b);
+            add_diagonal(&mut values, nb.slot_jj, &(qj.transpose() * mqj), b);
+            // K_ij = Q_iᵀ M Q_j; stored at (max, min).
+            let kij = qi.transpose() * mqj;
+            let s = nb.slot_off;
+            if nb.ni > nb.nj {
+                for c in 0..b {
+                    for r in 0..b {
+                        values[s.at(r, c)] += kij[(r, c)];
+                    }
+                }
+            } else {
+                for c in 0..b {
+                    for r in 0..b {
+                        values[s.at(r, c)] += kij[(c, r)];
+                    }
+                }
+            }
+            add_coupling(&mut k_ue, ndof, nb.ni * b, &(qi.transpose() * mg), b);
+            add_coupling(&mut k_ue, ndof, nb.nj * b, &(qj.transpose() * mg), b);
+        }
+        // The fixed translations: a representative diagonal value.
+        let mut diag_sum = 0.0;
+        let mut count = 0usize;
+        for q in 0..self.nodes() {
+            let s = self.diagonal_slot(q);
+            for r in 0..3 {
+                let v = values[s.at(r, r)];
+                if v > 0.0 {
+                    diag_sum += v;
+                    count += 1;
+                }
+            }
+        }
+        let scale = if count > 0 {
+            diag_sum / count as f64
+        } else {
+            1.0
+        };
+        let s = self.diagonal_slot(self.fixed);
+        for r in 0..3 {
+            values[s.at(r, r)] = scale;
+        }
+        Assembled {
+            values,
+            k_ue,
+            k_ee: 0.5 * (k_ee + k_ee.transpose()),
+        }
+    }
+
+    /// `y = K_uu x` for `k` column-major columns, using the block-lower
+    /// storage (off-diagonal blocks act twice).
+    pub fn multiply(&self, values: &[f64], x: &[f64], y: &mut [f64], k: usize) {
+        let n = self.ndof();
+        let b = self.b;
+        y.fill(0.0);
+        for c in 0..k {
+            let xc = &x[c * n..(c + 1) * n];
+            let yc = &mut y[c * n..(c + 1) * n];
+            for j in 0..n {
+                let jb = j / b;
+                for e in self.col_ptr[j]..self.col_ptr[j + 1] {
+                    let i = self.row_idx[e];
+                    let v = values[e];
+                    yc[i] += v * xc[j];
+                    if i / b != jb {
+                        yc[j] += v * xc[i];
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Add a symmetric `b×b` diagonal block (symmetrized so both halves agree).
+fn add_diagonal(values: &mut [f64], s: Slot, k: &Matrix6<f64>, b: usize) {
+    for c in 0..b {
+        for r in 0..b {
+            values[s.at(r, c)] += 0.5 * (k[(r, c)] + k[(c, r)]);
+        }
+    }
+}
+
+/// Add a `b×6` coupling block to rows `row0..row0+b` of `K_uE`.
+fn add_coupling(
+    k_ue: &mut [f64],
+    ndof: usize,
+    row0: usize,
+    k: &nalgebra::SMatrix<f64, 6, 6>,
+    b: usize,
+) {
+    for c in 0..6 {
+        for r in 0..b {
+            k_ue[c * ndof + row0 + r] += k[(r, c)];
+        }
+    }
+}
+
+/// The affine displacement columns: for unit Voigt strain `e_c`, node `q`
+/// moves by `E_c (x_q − x_fixed)` without rotating. Column-major `ndof × 6`.
+pub(crate) fn affine_columns(layout: &Layout, positions: &[pericell_core::Vec3]) -> Vec<f64> {
+    let n = layout.ndof();
+    let b = layout.b;
+    let x0 = positions[layout.node_particle[layout.fixed] as usize];
+    let mut out = vec![0.0; n * 6];
+    for c in 0..6 {
+        let mut e = [0.0; 6];
+        e[c] = 1.0;
+        let em = pericell_core::voigt::voigt_to_strain(&e);
+        for (q, &p) in layout.node_particle.iter().enumerate() {
+            let u = em * (positions[p as usize] - x0);
+            for r in 0..3 {
+                out[c * n + q * b + r] = u[r];
+            }
+        }
+    }
+    out
+}
+
+/// A 6-vector from an array.
+pub(crate) fn vec6(e: &[f64; 6]) -> Vector6<f64> {
+    Vector6::from_column_slice(e)
+}

@@ -1,0 +1,216 @@
+//! Kinematics and energy of one bond (paper §3.1, eqs. 1–6; design.md §4).
+//!
+//! Bond `b` joins particle `i` to the image `k` of particle `j`; its branch
+//! is `l = x_j + H k − x_i`, its normal `n = l/|l|`, and its contact point is
+//! the middle of the branch (lever arm `l/2` from each centre). With
+//! translations `u`, rotations `θ` and the macroscopic strain tensor `E`
+//! (from the Voigt vector, `γ/2` off the diagonal), the image of `j` moves by
+//! `u_j + E·(H k)` and keeps the rotation `θ_j`, so the relative
+//! displacement at the contact is
+//!
+//! `Δu_c = (u_j + E·(Hk) + θ_j × (−l/2)) − (u_i + θ_i × (l/2))
+//!       = u_j − u_i + [l/2]× (θ_i + θ_j) + G(Hk) e`,
+//!
+//! where `[a]×` is the cross-product matrix (`[a]× v = a × v`) and `G(c)` the
+//! 3×6 map `e ↦ E·c` of the Voigt strain `e`. The bond strains are
+//! `ε_N = n·Δu_c / l`, `ε_T = (I − nn) Δu_c / l`, and the energy
+//!
+//! `W_b = ½ (E_b A/l)(n·Δu_c)² + ½ (G_b A/l)|(I − nn)Δu_c|² = ½ Δu_cᵀ M Δu_c`,
+//! `M = (A/l)(E_b nnᵀ + G_b (I − nnᵀ))`.
+//!
+//! This is `K_e = (1/l) Pᵀ Bᵀ D B P` of the paper with `D = A diag(E_b, G_b,
+//! G_b)` written in the global frame: `B P` is the 3×(6+6+6) operator above,
+//! rotated into the bond frame `(n, t1, t2)`, and the rotation cancels.
+//! A rigid motion of the pair (equal translations, or a rotation `ω` with
+//! `u = ω × x`, `θ = ω`) gives `Δu_c = 0`.
+
+use crate::StaticError;
+use nalgebra::SMatrix;
+use pericell_core::{cell::shift_vec, BondNetwork, Mat3, Packing, Vec3};
+
+/// A 3×6 matrix.
+pub type Mat36 = SMatrix<f64, 3, 6>;
+
+/// The geometry of one bond in the current configuration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BondGeometry {
+    /// First particle.
+    pub i: u32,
+    /// Second particle (its image `k` is the bonded one).
+    pub j: u32,
+    /// Branch `l = x_j + H k − x_i` (m).
+    pub branch: Vec3,
+    /// `|l|` (m).
+    pub length: f64,
+    /// `n = l / |l|`.
+    pub normal: Vec3,
+    /// Image offset `H k` (m).
+    pub image: Vec3,
+    /// Cross-section `A` (m²).
+    pub area: f64,
+}
+
+impl BondGeometry {
+    /// The geometry of every bond of `network`, from the packing's current
+    /// positions and cell (so `l` is the current length, equal to `l0` for the
+    /// packing the network was built from).
+    pub fn of_network(packing: &Packing, network: &BondNetwork) -> Result<Vec<Self>, StaticError> {
+        let x = packing.positions();
+        let cell = packing.cell();
+        network
+            .bonds
+            .iter()
+            .enumerate()
+            .map(|(b, bond)| {
+                for p in [bond.i, bond.j] {
+                    if p as usize >= x.len() {
+                        return Err(StaticError::BondOutOfRange {
+                            bond: b,
+                            particle: p,
+                            particles: x.len(),
+                        });
+                    }
+                }
+                let branch = cell.branch(&x[bond.i as usize], &x[bond.j as usize], bond.shift);
+                let length = branch.norm();
+                if !(length.is_finite() && length > 0.0 && bond.area.is_finite() && bond.area > 0.0)
+                {
+                    return Err(StaticError::DegenerateBond {
+                        bond: b,
+                        length,
+                        area: bond.area,
+                    });
+                }
+                Ok(Self {
+                    i: bond.i,
+                    j: bond.j,
+                    branch,
+                    length,
+                    normal: branch / length,
+                    image: cell.h() * shift_vec(bond.shift),
+                    area: bond.area,
+                })
+            })
+            .collect()
+    }
+
+    /// The bond's 3×3 stiffness `M = (A/l)(E_b nnᵀ + G_b (I − nnᵀ))`
+    /// mapping the relative contact displacement to the bond force.
+    pub fn material(&self, young: f64, shear: f64) -> Mat3 {
+        let nn = self.normal * self.normal.transpose();
+        (nn * young + (Mat3::identity() - nn) * shear) * (self.area / self.length)
+    }
+
+    /// `[l/2]×`: the contact displacement per unit rotation of either end.
+    pub fn lever(&self) -> Mat3 {
+        cross_matrix(&(self.branch * 0.5))
+    }
+
+    /// `G(Hk)`: the image displacement `E·(Hk)` per unit Voigt strain.
+    pub fn image_strain(&self) -> Mat36 {
+        strain_map(&self.image)
+    }
+
+    /// `Δu_c` for the given end displacements, rotations and Voigt strain.
+    pub fn contact_displacement(
+        &self,
+        ui: &Vec3,
+        thi: &Vec3,
+        uj: &Vec3,
+        thj: &Vec3,
+        strain: &[f64; 6],
+    ) -> Vec3 {
+        let e = nalgebra::Vector6::from_column_slice(strain);
+        uj - ui + self.lever() * (thi + thj) + self.image_strain() * e
+    }
+
+    /// Bond energy `½ Δu_cᵀ M Δu_c`.
+    pub fn energy(&self, young: f64, shear: f64, du: &Vec3) -> f64 {
+        0.5 * du.dot(&(self.material(young, shear) * du))
+    }
+}
+
+/// `[a]×`, the matrix of `v ↦ a × v`.
+pub fn cross_matrix(a: &Vec3) -> Mat3 {
+    Mat3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0)
+}
+
+/// `G(c)`: the 3×6 matrix of `e ↦ E·c`, where `E` is the symmetric strain
+/// tensor of the Voigt vector `e` (engineering shears, order `xx, yy, zz,
+/// yz, zx, xy`).
+pub fn strain_map(c: &Vec3) -> Mat36 {
+    let (x, y, z) = (c.x, c.y, c.z);
+    #[rustfmt::skip]
+    let g = Mat36::new(
+        x,   0.0, 0.0, 0.0,     0.5 * z, 0.5 * y,
+        0.0, y,   0.0, 0.5 * z, 0.0,     0.5 * x,
+        0.0, 0.0, z,   0.5 * y, 0.5 * x, 0.0,
+    );
+    g
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use pericell_core::voigt::voigt_to_strain;
+
+    fn geom() -> BondGeometry {
+        let branch = Vec3::new(0.3, -0.5, 0.8);
+        let image = Vec3::new(2.0, 0.0, -2.0);
+        BondGeometry {
+            i: 0,
+            j: 1,
+            branch,
+            length: branch.norm(),
+            normal: branch.normalize(),
+            image,
+            area: 0.2,
+        }
+    }
+
+    #[test]
+    fn strain_map_is_the_tensor_product() {
+        let e = [0.1, -0.2, 0.3, 0.04, -0.06, 0.08];
+        let c = Vec3::new(1.0, -2.0, 0.5);
+        let g = strain_map(&c) * nalgebra::Vector6::from_column_slice(&e);
+        assert!((g - voigt_to_strain(&e) * c).norm() < 1e-15);
+    }
+
+    #[test]
+    fn rigid_motions_give_no_strain() {
+        let b = geom();
+        let xi = Vec3::new(0.1, 0.2, 0.3);
+        let xj = xi + b.branch - b.image;
+        let zero = [0.0; 6];
+        // Translation.
+        let t = Vec3::new(1.0, 2.0, -3.0);
+        let du = b.contact_displacement(&t, &Vec3::zeros(), &t, &Vec3::zeros(), &zero);
+        assert!(du.norm() < 1e-15);
+        // Rigid rotation of the pair: u = ω × x for both ends of the branch
+        // (the image end moves with its own position, so H k rotates too:
+        // realize it as an in-cell pair, k = 0).
+        let mut b0 = b;
+        b0.image = Vec3::zeros();
+        let w = Vec3::new(0.2, -0.1, 0.4);
+        let xj0 = xi + b0.branch;
+        let du = b0.contact_displacement(&w.cross(&xi), &w, &w.cross(&xj0), &w, &zero);
+        assert!(du.norm() < 1e-15, "{du}");
+        // An affine field u = E x: Δu_c = E l.
+        let e = [0.1, -0.2, 0.3, 0.04, -0.06, 0.08];
+        let em = voigt_to_strain(&e);
+        let du = b.contact_displacement(&(em * xi), &Vec3::zeros(), &(em * xj), &Vec3::zeros(), &e);
+        assert!((du - em * b.branch).norm() < 1e-14);
+    }
+
+    #[test]
+    fn energy_splits_normal_and_shear() {
+        let b = geom();
+        let du = Vec3::new(0.01, 0.02, -0.03);
+        let dn = b.normal.dot(&du);
+        let dt = du - b.normal * dn;
+        let (eb, gb) = (3.0, 0.7);
+        let w = 0.5 * eb * b.area / b.length * dn * dn
+            + 0.5 * gb * b.area / b.length * dt.norm_squared();
+        assert!((b.energy(eb, gb, &du) - w).abs() < 1e-15);
+    }
+}

@@ -1,0 +1,558 @@
+//! The static linear periodic solver (paper §3.1, eqs. 1–6; design.md §4).
+//!
+//! Nodes are the particles (translations `u` and rotations `θ`), elements
+//! the bonds (see [`crate::kinematics`]), and the six Voigt macro-strains `e`
+//! are extra global unknowns. Minimizing the energy over the particle DOFs
+//! `x` at a given `e` gives `x = X e` with
+//!
+//! `K_uu X = −K_uE`,
+//!
+//! and the energy left, `½ eᵀ (K_EE + K_uEᵀ X) e = ½ V eᵀ C e`, defines the
+//! macroscopic Voigt stiffness as the Schur complement
+//!
+//! `C = (K_EE − K_Eu K_uu⁻¹ K_uE) / V`.
+//!
+//! The "load" conjugate to `e` is `V σ`, so `σ = C e`. One factorization of
+//! `K_uu` and one 6-column solve give all of `C`, and `X` gives the particle
+//! field of any load case. The three translations of one particle are fixed
+//! (rigid translations); rigid rotations are not periodic, so nothing else
+//! needs fixing. With `G_b = 0` rotations carry no stiffness and are
+//! dropped (a separate, smaller system). Since `K = E_b K_N + G_b K_T`,
+//! `C` is linear in `E_b` at fixed `α = G_b/E_b`.
+//!
+//! Mechanisms are removed first ([`crate::mechanisms`]); after solving, the
+//! residual `‖K_uu X + K_uE‖ / ‖K_uE‖` of every column is checked and a
+//! solution above [`SolverOptions::residual_tolerance`] is an error, never a
+//! silently wrong stiffness.
+//!
+//! **Direct or iterative.** The sparse Cholesky factor of a 3D network grows
+//! faster than the matrix (fill of order `N^{4/3}` entries, work of order
+//! `N²` with minimum-degree ordering), while conjugate gradients need only
+//! the matrix. `SolverKind::Auto` runs the (cheap) symbolic analysis, which
+//! predicts the factor's size and work, and switches to conjugate gradients
+//! when the factor would exceed [`SolverOptions::direct_max_factor_bytes`]
+//! or the work [`SolverOptions::direct_max_flops`]. The defaults come from
+//! the measurements documented on [`SolverOptions`].
+
+use crate::{
+    analytical::check_moduli,
+    assembly::{affine_columns, vec6, Assembled, Layout, NO_NODE},
+    constants::{from_matrix, invert, ElasticSummary, Voigt6},
+    direct::DirectSymbolic,
+    iterative::{BlockRows, NRHS},
+    kinematics::BondGeometry,
+    mechanisms::{find_mechanisms, Dofs},
+    StaticError,
+};
+use faer::{MatMut, Par};
+use nalgebra::Matrix6;
+use pericell_core::{BondNetwork, Mat3, Packing, Vec3};
+use serde::{Deserialize, Serialize};
+use std::{sync::OnceLock, time::Instant};
+
+/// How to solve `K_uu X = −K_uE`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum SolverKind {
+    /// Direct while the predicted Cholesky factor fits the limits of
+    /// [`SolverOptions`], iterative above.
+    #[default]
+    Auto,
+    /// Sparse Cholesky factorization.
+    Direct,
+    /// Block-Jacobi preconditioned conjugate gradients.
+    Iterative,
+}
+
+/// Options of the static solver. Every field has a documented default.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SolverOptions {
+    /// Direct, iterative, or chosen from the predicted factor. Default `Auto`.
+    pub kind: SolverKind,
+    /// `Auto` uses the direct solver only while its Cholesky factor takes
+    /// at most this many bytes. Default 4 GiB.
+    pub direct_max_factor_bytes: usize,
+    /// `Auto` uses the direct solver only while the factorization takes at
+    /// most this many multiply-adds. Default 2·10¹¹.
+    pub direct_max_flops: f64,
+    /// Relative residual at which conjugate gradients stop. Default 10⁻⁹.
+    pub cg_tolerance: f64,
+    /// Iteration limit of conjugate gradients. Default 20 000.
+    pub cg_max_iterations: usize,
+    /// Largest accepted relative residual `‖K_uu X + K_uE‖/‖K_uE‖` of any
+    /// column. Default 10⁻⁶.
+    pub residual_tolerance: f64,
+}
+
+impl Default for SolverOptions {
+    fn default() -> Self {
+        Self {
+            kind: SolverKind::Auto,
+            direct_max_factor_bytes: 4 << 30,
+            direct_max_flops: 2e11,
+            cg_tolerance: 1e-9,
+            cg_max_iterations: 20_000,
+            residual_tolerance: 1e-6,
+        }
+    }
+}
+
+/// Size of one system and the method chosen for it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SystemInfo {
+    /// Whether the particles have rotational DOFs (`G_b > 0`).
+    pub rotations: bool,
+    /// Particles in the system (after removing mechanisms).
+    pub particles: usize,
+    /// Bonds in the system.
+    pub bonds: usize,
+    /// Particle DOFs.
+    pub dofs: usize,
+    /// Stored entries of `K_uu` (block-lower part).
+    pub matrix_entries: usize,
+    /// Method used (`Direct` or `Iterative`).
+    pub method: SolverKind,
+    /// Entries of the Cholesky factor, when analysed.
+    pub factor_entries: Option<usize>,
+    /// Multiply-adds of one factorization, when analysed.
+    pub factor_flops: Option<f64>,
+}
+
+/// Wall-clock seconds of the stages of one solve.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Timings {
+    /// Assembly of `K_uu`, `K_uE`, `K_EE`.
+    pub assemble: f64,
+    /// Numeric factorization (direct) or preconditioner set-up (iterative).
+    pub factor: f64,
+    /// The 6-column solve.
+    pub solve: f64,
+    /// Residual check.
+    pub check: f64,
+}
+
+/// The macroscopic stiffness of one pair of bond moduli.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StaticStiffness {
+    /// Voigt stiffness (Pa), engineering shears.
+    pub voigt: Voigt6,
+    /// Largest relative residual `‖K_uu X + K_uE‖/‖K_uE‖` over the 6 columns.
+    pub residual: f64,
+    /// Method used.
+    pub method: SolverKind,
+    /// Conjugate-gradient iterations (0 for the direct solver).
+    pub iterations: usize,
+    /// Number of particles removed as mechanisms.
+    pub removed_particles: usize,
+    /// Stage timings.
+    pub timings: Timings,
+}
+
+impl StaticStiffness {
+    /// The Voigt compliance `S = C⁻¹` (maps Voigt stress to Voigt strain).
+    pub fn compliance(&self) -> Result<Voigt6, StaticError> {
+        invert(&self.voigt)
+    }
+
+    /// Isotropic constants, anisotropy and axial Young's moduli.
+    pub fn summary(&self) -> Result<ElasticSummary, StaticError> {
+        ElasticSummary::of(&self.voigt)
+    }
+}
+
+/// The particle field of one macroscopic load case.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Field {
+    /// Displacement of every particle (m); NaN for removed particles. The
+    /// fixed particle has zero displacement.
+    pub displacements: Vec<Vec3>,
+    /// Rotation of every particle (rad); NaN for removed particles, zero
+    /// when `G_b = 0` (rotations carry no stiffness).
+    pub rotations: Vec<Vec3>,
+    /// Macroscopic Voigt strain (engineering shears).
+    pub strain: [f64; 6],
+    /// Love–Weber stress `(1/V) Σ_b sym(f_b ⊗ l_b)` of the bond forces (Pa).
+    pub stress: [f64; 6],
+    /// Sum of the bond energies (J).
+    pub energy: f64,
+    /// `½ eᵀ C e V` (J); equals `energy` at equilibrium.
+    pub macro_energy: f64,
+}
+
+struct System {
+    layout: Layout,
+    removed: Vec<u32>,
+    backend: Backend,
+    info: SystemInfo,
+}
+
+enum Backend {
+    Direct(DirectSymbolic),
+    Iterative(BlockRows),
+}
+
+/// The static solver of one packing and bond network. Building it detects
+/// mechanisms and analyses the sparsity pattern once; every
+/// [`StaticSolver::solve`] then reuses that analysis.
+pub struct StaticSolver {
+    geoms: Vec<BondGeometry>,
+    positions: Vec<Vec3>,
+    h_inv: Mat3,
+    volume: f64,
+    interaction_ratio: f64,
+    options: SolverOptions,
+    rotating: System,
+    central: OnceLock<Result<System, StaticError>>,
+}
+
+impl StaticSolver {
+    /// A solver with default options.
+    pub fn new(packing: &Packing, network: &BondNetwork) -> Result<Self, StaticError> {
+        Self::with_options(packing, network, SolverOptions::default())
+    }
+
+    /// A solver with the given options.
+    pub fn with_options(
+        packing: &Packing,
+        network: &BondNetwork,
+        options: SolverOptions,
+    ) -> Result<Self, StaticError> {
+        let geoms = BondGeometry::of_network(packing, network)?;
+        let positions = packing.positions().to_vec();
+        let h_inv = *packing.cell().h_inv();
+        let rotating = System::new(&geoms, &positions, &h_inv, Dofs::Rotating, &options)?;
+        Ok(Self {
+            geoms,
+            positions,
+            h_inv,
+            volume: packing.cell().volume(),
+            interaction_ratio: network.interaction_ratio,
+            options,
+            rotating,
+            central: OnceLock::new(),
+        })
+    }
+
+    /// Particles removed as mechanisms from the system with rotations
+    /// (`G_b > 0`), ascending.
+    pub fn removed_particles(&self) -> &[u32] {
+        &self.rotating.removed
+    }
+
+    /// Particles removed as mechanisms from the central-force system
+    /// (`G_b = 0`, no rotations), ascending.
+    pub fn removed_particles_central(&self) -> Result<&[u32], StaticError> {
+        Ok(&self.central()?.removed)
+    }
+
+    /// Size and method of the system with rotations (`G_b > 0`).
+    pub fn info(&self) -> SystemInfo {
+        self.rotating.info
+    }
+
+    /// Size and method of the central-force system (`G_b = 0`).
+    pub fn info_central(&self) -> Result<SystemInfo, StaticError> {
+        Ok(self.central()?.info)
+    }
+
+    /// Cell volume (m³).
+    pub fn volume(&self) -> f64 {
+        self.volume
+    }
+
+    /// Interaction ratio of the bond network.
+    pub fn interaction_ratio(&self) -> f64 {
+        self.interaction_ratio
+    }
+
+    /// Bond volume fraction `c = Σ A l / V` of all bonds (current lengths),
+    /// the scale of the closed-form estimates.
+    pub fn bond_volume_fraction(&self) -> f64 {
+        self.geoms.iter().map(|g| g.area * g.length).sum::<f64>() / self.volume
+    }
+
+    fn central(&self) -> Result<&System, StaticError> {
+        self.central
+            .get_or_init(|| {
+                System::new(
+                    &self.geoms,
+                    &self.positions,
+                    &self.h_inv,
+                    Dofs::Central,
+                    &self.options,
+                )
+            })
+            .as_ref()
+            .map_err(Clone::clone)
+    }
+
+    /// The macroscopic Voigt stiffness for bond moduli `E_b` (Pa, > 0) and
+    /// `G_b` (Pa, ≥ 0).
+    pub fn stiffness(&self, young: f64, shear: f64) -> Result<StaticStiffness, StaticError> {
+        Ok(self.solve(young, shear)?.stiffness)
+    }
+
+    /// The particle field for a prescribed macroscopic Voigt strain.
+    pub fn response(&self, young: f64, shear: f64, strain: [f64; 6]) -> Result<Field, StaticError> {
+        Ok(self.solve(young, shear)?.field(strain))
+    }
+
+    /// The particle field for a prescribed macroscopic Voigt stress (the
+    /// strain is `S σ`, `S = C⁻¹`).
+    pub fn response_to_stress(
+        &self,
+        young: f64,
+        shear: f64,
+        stress: [f64; 6],
+    ) -> Result<Field, StaticError> {
+        self.solve(young, shear)?.field_for_stress(stress)
+    }
+
+    /// Solve the six unit-strain cases: the stiffness and the fields of all
+    /// load cases.
+    pub fn solve(&self, young: f64, shear: f64) -> Result<Solution<'_>, StaticError> {
+        check_moduli(young, shear)?;
+        let system = if shear > 0.0 {
+            &self.rotating
+        } else {
+            self.central()?
+        };
+        let layout = &system.layout;
+        let ndof = layout.ndof();
+        let mut t = Timings::default();
+        let clock = Instant::now();
+        let asm = layout.assemble(&self.geoms, young, shear);
+        t.assemble = clock.elapsed().as_secs_f64();
+        let rhs: Vec<f64> = asm.k_ue.iter().map(|v| -v).collect();
+        let par = Par::rayon(0);
+        let (x, iterations) = match &system.backend {
+            Backend::Direct(sym) => {
+                let clock = Instant::now();
+                let f = sym.factor(layout, &asm.values, par)?;
+                t.factor = clock.elapsed().as_secs_f64();
+                let clock = Instant::now();
+                let mut x = rhs.clone();
+                sym.solve(
+                    &f,
+                    MatMut::from_column_major_slice_mut(&mut x, ndof, NRHS),
+                    par,
+                );
+                t.solve = clock.elapsed().as_secs_f64();
+                (x, 0)
+            }
+            Backend::Iterative(rows) => {
+                let clock = Instant::now();
+                let mut x = affine_columns(layout, &self.positions);
+                let report = rows.solve(
+                    layout,
+                    &asm.values,
+                    &rhs,
+                    &mut x,
+                    self.options.cg_tolerance,
+                    self.options.cg_max_iterations,
+                )?;
+                t.factor = report.setup;
+                t.solve = clock.elapsed().as_secs_f64() - report.setup;
+                (x, report.iterations)
+            }
+        };
+        let clock = Instant::now();
+        let residual = check_residual(layout, &asm, &x)?;
+        t.check = clock.elapsed().as_secs_f64();
+        if !(residual <= self.options.residual_tolerance) {
+            return Err(StaticError::Inaccurate {
+                residual,
+                tolerance: self.options.residual_tolerance,
+            });
+        }
+        let mut schur = asm.k_ee;
+        for i in 0..NRHS {
+            for j in 0..NRHS {
+                let (a, b) = (
+                    &asm.k_ue[i * ndof..(i + 1) * ndof],
+                    &x[j * ndof..(j + 1) * ndof],
+                );
+                schur[(i, j)] += a.iter().zip(b).map(|(p, q)| p * q).sum::<f64>();
+            }
+        }
+        let c: Matrix6<f64> = 0.5 * (schur + schur.transpose()) / self.volume;
+        if c.iter().any(|v| !v.is_finite()) {
+            return Err(StaticError::Inaccurate {
+                residual: f64::INFINITY,
+                tolerance: self.options.residual_tolerance,
+            });
+        }
+        Ok(Solution {
+            solver: self,
+            system,
+            young,
+            shear,
+            x,
+            stiffness: StaticStiffness {
+                voigt: from_matrix(&c),
+                residual,
+                method: system.info.method,
+                iterations,
+                removed_particles: system.removed.len(),
+                timings: t,
+            },
+        })
+    }
+}
+
+/// `max_c ‖K_uu X_c + K_uE,c‖ / ‖K_uE,c‖`.
+fn check_residual(layout: &Layout, asm: &Assembled, x: &[f64]) -> Result<f64, StaticError> {
+    let ndof = layout.ndof();
+    let mut y = vec![0.0; x.len()];
+    layout.multiply(&asm.values, x, &mut y, NRHS);
+    let mut worst = 0.0f64;
+    for c in 0..NRHS {
+        let range = c * ndof..(c + 1) * ndof;
+        let bn = asm.k_ue[range.clone()]
+            .iter()
+            .map(|v| v * v)
+            .sum::<f64>()
+            .sqrt();
+        let rn = y[range.clone()]
+            .iter()
+            .zip(&asm.k_ue[range])
+            .map(|(a, b)| (a + b) * (a + b))
+            .sum::<f64>()
+            .sqrt();
+        let rel = if bn > 0.0 { rn / bn } else { rn };
+        if !rel.is_finite() {
+            return Ok(f64::INFINITY);
+        }
+        worst = worst.max(rel);
+    }
+    Ok(worst)
+}
+
+impl System {
+    fn new(
+        geoms: &[BondGeometry],
+        positions: &[Vec3],
+        h_inv: &Mat3,
+        dofs: Dofs,
+        options: &SolverOptions,
+    ) -> Result<Self, StaticError> {
+        let particles = positions.len();
+        let survivors = find_mechanisms(particles, geoms, dofs);
+        if survivors.removed.len() == particles {
+            return Err(StaticError::NoStructure { particles });
+        }
+        let layout = Layout::new(geoms, &survivors, dofs);
+        let mut info = SystemInfo {
+            rotations: dofs == Dofs::Rotating,
+            particles: layout.nodes(),
+            bonds: layout.bonds.len(),
+            dofs: layout.ndof(),
+            matrix_entries: layout.row_idx.len(),
+            method: SolverKind::Direct,
+            factor_entries: None,
+            factor_flops: None,
+        };
+        let backend = match options.kind {
+            SolverKind::Iterative => Backend::Iterative(BlockRows::new(&layout, positions, h_inv)),
+            kind => {
+                let sym = DirectSymbolic::new(&layout)?;
+                info.factor_entries = Some(sym.factor_len());
+                info.factor_flops = Some(sym.flops);
+                let too_big = sym.factor_len().saturating_mul(8) > options.direct_max_factor_bytes
+                    || sym.flops > options.direct_max_flops;
+                if kind == SolverKind::Auto && too_big {
+                    Backend::Iterative(BlockRows::new(&layout, positions, h_inv))
+                } else {
+                    Backend::Direct(sym)
+                }
+            }
+        };
+        if matches!(backend, Backend::Iterative(_)) {
+            info.method = SolverKind::Iterative;
+        }
+        Ok(Self {
+            layout,
+            removed: survivors.removed,
+            backend,
+            info,
+        })
+    }
+}
+
+/// The solution of the six unit-strain cases for one pair of bond moduli.
+pub struct Solution<'a> {
+    solver: &'a StaticSolver,
+    system: &'a System,
+    young: f64,
+    shear: f64,
+    /// `X`, `ndof × 6` column-major, in scaled DOFs.
+    x: Vec<f64>,
+    stiffness: StaticStiffness,
+}
+
+impl Solution<'_> {
+    /// The macroscopic stiffness.
+    pub fn stiffness(&self) -> &StaticStiffness {
+        &self.stiffness
+    }
+
+    /// Particles removed as mechanisms from this system.
+    pub fn removed_particles(&self) -> &[u32] {
+        &self.system.removed
+    }
+
+    /// The field of the macroscopic Voigt strain `e`: `x = X e`.
+    pub fn field(&self, strain: [f64; 6]) -> Field {
+        let layout = &self.system.layout;
+        let ndof = layout.ndof();
+        let b = layout.b;
+        let n = self.solver.positions.len();
+        let nan = Vec3::repeat(f64::NAN);
+        let mut u = vec![nan; n];
+        let mut th = vec![nan; n];
+        for (q, &p) in layout.node_particle.iter().enumerate() {
+            let mut v = [0.0; 6];
+            for (c, e) in strain.iter().enumerate() {
+                for (r, vr) in v.iter_mut().enumerate().take(b) {
+                    *vr += self.x[c * ndof + q * b + r] * e;
+                }
+            }
+            u[p as usize] = Vec3::new(v[0], v[1], v[2]);
+            th[p as usize] = Vec3::new(v[3], v[4], v[5]) / layout.rot_scale;
+        }
+        let mut energy = 0.0;
+        let mut stress = Mat3::zeros();
+        for nb in &layout.bonds {
+            let g = &self.solver.geoms[nb.geom];
+            let (i, j) = (g.i as usize, g.j as usize);
+            let du = g.contact_displacement(&u[i], &th[i], &u[j], &th[j], &strain);
+            let f = g.material(self.young, self.shear) * du;
+            energy += 0.5 * du.dot(&f);
+            stress += f * g.branch.transpose();
+        }
+        let stress = 0.5 * (stress + stress.transpose()) / self.solver.volume;
+        let e = vec6(&strain);
+        let c = crate::constants::to_matrix(&self.stiffness.voigt);
+        let macro_energy = 0.5 * e.dot(&(c * e)) * self.solver.volume;
+        for p in 0..n {
+            if layout.particle_node[p] == NO_NODE {
+                u[p] = nan;
+                th[p] = nan;
+            }
+        }
+        Field {
+            displacements: u,
+            rotations: th,
+            strain,
+            stress: pericell_core::voigt::stress_to_voigt(&stress),
+            energy,
+            macro_energy,
+        }
+    }
+
+    /// The field of the macroscopic Voigt stress `σ`: `e = S σ`.
+    pub fn field_for_stress(&self, stress: [f64; 6]) -> Result<Field, StaticError> {
+        let s = crate::constants::to_matrix(&self.stiffness.compliance()?);
+        let e = s * vec6(&stress);
+        Ok(self.field(std::array::from_fn(|k| e[k])))
+    }
+}

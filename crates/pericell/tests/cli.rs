@@ -1,0 +1,163 @@
+//! End-to-end tests of the command line: JSON keys, exit codes, errors.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn pericell() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_pericell"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("pericell-cli-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn json(out: &std::process::Output) -> serde_json::Value {
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("stdout is one JSON object")
+}
+
+#[test]
+fn pack_then_inspect_report_json() {
+    let d = tmp("pack");
+    let file = d.join("p.txt");
+    let out = pericell()
+        .args([
+            "pack",
+            "--particles",
+            "300",
+            "--seed",
+            "5",
+            "--json",
+            "--out",
+        ])
+        .arg(&file)
+        .output()
+        .unwrap();
+    let v = json(&out);
+    for k in [
+        "particles",
+        "packing_fraction",
+        "cell",
+        "mean_overlap",
+        "seconds",
+    ] {
+        assert!(v.get(k).is_some(), "missing key {k}");
+    }
+    assert_eq!(v["particles"], 300);
+    assert!(v["packing_fraction"].as_f64().unwrap() > 0.6);
+    assert_eq!(v["cell"].as_array().unwrap().len(), 3);
+    assert!(d.join("p.meta.json").exists());
+
+    let out = pericell()
+        .arg("inspect")
+        .arg(&file)
+        .args(["--interaction-ratio", "1.5", "--json", "--plot"])
+        .arg(d.join("fig1b.svg"))
+        .output()
+        .unwrap();
+    let v = json(&out);
+    for k in [
+        "particles",
+        "bonds",
+        "coordination",
+        "packing_fraction",
+        "bond_volume_fraction",
+        "fabric_anisotropy",
+        "underbonded_particles",
+    ] {
+        assert!(v.get(k).is_some(), "missing key {k}");
+    }
+    let bonds = v["bonds"].as_f64().unwrap();
+    let z = v["coordination"].as_f64().unwrap();
+    assert!((z - 2.0 * bonds / 300.0).abs() < 1e-9);
+    assert!(std::fs::metadata(d.join("fig1b.svg")).unwrap().len() > 1000);
+}
+
+#[test]
+fn pack_lists_write_a_folder_and_plot() {
+    let d = tmp("list");
+    let out = pericell()
+        .args(["pack", "--particles", "100,200", "--json", "--plot"])
+        .arg(d.join("fig1a.png"))
+        .arg("--out")
+        .arg(d.join("packs"))
+        .output()
+        .unwrap();
+    let v = json(&out);
+    assert_eq!(v["packings"].as_array().unwrap().len(), 2);
+    assert!(d.join("packs/packing-n200-s1.txt").exists());
+    assert!(d.join("packs/summary.json").exists());
+    assert!(d.join("fig1a.png").exists());
+}
+
+#[test]
+fn bad_input_gives_one_line_error_and_nonzero_exit() {
+    let d = tmp("bad");
+    let bad = d.join("bad.txt");
+    std::fs::write(
+        &bad,
+        "##PERIODIC:: 1 1 1\n0.1 0.2 0.3 0.05\n0.5 oops 0.5 0.05\n",
+    )
+    .unwrap();
+    let out = pericell()
+        .arg("inspect")
+        .arg(&bad)
+        .args(["--interaction-ratio", "1.5"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.starts_with("error: "), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.contains("bad.txt:3"), "names file:line: {err}");
+
+    // A cell too small for the bonds is refused with a clear message.
+    let small = d.join("small.txt");
+    std::fs::write(
+        &small,
+        "##PERIODIC:: 1 1 1\n0.1 0.2 0.3 0.2\n0.5 0.5 0.5 0.2\n",
+    )
+    .unwrap();
+    let out = pericell()
+        .arg("inspect")
+        .arg(&small)
+        .args(["--interaction-ratio", "1.5"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cell too small"));
+
+    let out = pericell()
+        .args([
+            "pack",
+            "--particles",
+            "100",
+            "--polydispersity",
+            "0.9",
+            "--out",
+        ])
+        .arg(d.join("x.txt"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("polydispersity"));
+}
+
+#[test]
+fn every_command_has_help() {
+    for cmd in [
+        vec!["--help"],
+        vec!["pack", "--help"],
+        vec!["inspect", "--help"],
+    ] {
+        let out = pericell().args(&cmd).output().unwrap();
+        assert!(out.status.success());
+        assert!(String::from_utf8_lossy(&out.stdout).contains("Usage"));
+    }
+}
