@@ -26,4 +26,23 @@ pub enum CoreError {
     /// A value that must be finite is NaN or infinite.
     #[error("non-finite value in {0}")]
     NonFinite(String),
+    /// The explicit integration blew up.
+    #[error(
+        "DEM run unstable at step {step}: {reason}; lower the time-step safety factor \
+         (`safety`) or the strain increment per step"
+    )]
+    Unstable { step: u64, reason: String },
+    /// Relaxation did not reach the requested unbalanced-force ratio.
+    #[error(
+        "relaxation stopped after {steps} steps at unbalanced-force ratio {unbalanced:.3e} > \
+         tolerance {tolerance:.3e}; allow more steps, raise the tolerance or use stronger damping"
+    )]
+    NotRelaxed {
+        steps: usize,
+        unbalanced: f64,
+        tolerance: f64,
+    },
+    /// A checkpoint does not fit the engine it is restored into.
+    #[error("invalid checkpoint: {0}")]
+    InvalidCheckpoint(String),
 }

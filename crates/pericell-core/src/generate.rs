@@ -690,15 +690,23 @@ mod tests {
     #[test]
     fn dense_isotropic_and_nearly_stress_free() {
         // The quality targets of the foundation issue, at N = 2000.
-        let (pk, rep) = generate_packing(&spec(2000, 1, 0.0), &Default::default(), &mut |_| {})
-            .unwrap();
+        let (pk, rep) =
+            generate_packing(&spec(2000, 1, 0.0), &Default::default(), &mut |_| {}).unwrap();
         assert_eq!(pk.len(), 2000);
         assert!(rep.packing_fraction >= 0.63, "φ = {}", rep.packing_fraction);
-        assert!(rep.overlaps.mean < 1e-3, "mean overlap {}", rep.overlaps.mean);
+        assert!(
+            rep.overlaps.mean < 1e-3,
+            "mean overlap {}",
+            rep.overlaps.mean
+        );
         assert!(rep.overlaps.max < 1e-2, "max overlap {}", rep.overlaps.max);
         let net = BondNetwork::build(&pk, 1.5).unwrap();
         let st = net.stats(&pk);
-        assert!(st.fabric_anisotropy < 0.03, "fabric {}", st.fabric_anisotropy);
+        assert!(
+            st.fabric_anisotropy < 0.03,
+            "fabric {}",
+            st.fabric_anisotropy
+        );
         assert!(st.underbonded_particles.is_empty());
         assert!((pk.mean_radius() - 1e-3).abs() < 1e-15);
     }

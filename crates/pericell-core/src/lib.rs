@@ -8,6 +8,8 @@
 
 pub mod bonds;
 pub mod cell;
+pub mod control;
+pub mod dem;
 pub mod error;
 pub mod generate;
 pub mod lattice;

@@ -55,7 +55,7 @@ pub fn affine_stiffness(
         }
         let branch = x[j] + cell.h() * shift_vec(bond.shift) - x[i];
         let l = branch.norm();
-        if !(l > 0.0) {
+        if !(l.is_finite() && l > 0.0) {
             return Err(StaticError::DegenerateBond {
                 bond: b,
                 length: l,

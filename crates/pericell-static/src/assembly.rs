@@ -308,9 +308,8 @@ impl Layout {
             let yc = &mut y[c * n..(c + 1) * n];
             for j in 0..n {
                 let jb = j / b;
-                for e in self.col_ptr[j]..self.col_ptr[j + 1] {
-                    let i = self.row_idx[e];
-                    let v = values[e];
+                let range = self.col_ptr[j]..self.col_ptr[j + 1];
+                for (&i, &v) in self.row_idx[range.clone()].iter().zip(&values[range]) {
                     yc[i] += v * xc[j];
                     if i / b != jb {
                         yc[j] += v * xc[i];

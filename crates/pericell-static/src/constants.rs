@@ -284,14 +284,14 @@ mod tests {
     use pericell_core::cell::rotation;
 
     fn cubic(c11: f64, c12: f64, c44: f64) -> Voigt6 {
-        let mut c = [[0.0; 6]; 6];
-        for i in 0..3 {
-            for j in 0..3 {
-                c[i][j] = if i == j { c11 } else { c12 };
-            }
-            c[i + 3][i + 3] = c44;
-        }
-        c
+        std::array::from_fn(|i| {
+            std::array::from_fn(|j| match (i < 3, j < 3) {
+                (true, true) if i == j => c11,
+                (true, true) => c12,
+                _ if i == j => c44,
+                _ => 0.0,
+            })
+        })
     }
 
     #[test]

@@ -168,17 +168,19 @@ impl DirectSymbolic {
     ) -> Result<(), StaticError> {
         // Diagonal of K_uu in factor order.
         let ndof = layout.ndof();
-        let mut diag = vec![0.0; ndof];
-        for j in 0..ndof {
-            for e in layout.col_ptr[j]..layout.col_ptr[j + 1] {
-                if layout.row_idx[e] == j {
-                    diag[j] = values[e];
-                }
-            }
-        }
+        let diag: Vec<f64> = (0..ndof)
+            .map(|j| {
+                let range = layout.col_ptr[j]..layout.col_ptr[j + 1];
+                layout.row_idx[range.clone()]
+                    .iter()
+                    .zip(&values[range])
+                    .find(|(&i, _)| i == j)
+                    .map_or(0.0, |(_, &v)| v)
+            })
+            .collect();
         let check = |k: usize, ljj: f64| -> Result<(), StaticError> {
             let a = diag[self.fwd[k]];
-            if !(ljj * ljj >= PIVOT_TOLERANCE * a) {
+            if ljj.is_nan() || ljj * ljj < PIVOT_TOLERANCE * a {
                 return Err(self.mechanism_at(layout, k));
             }
             Ok(())

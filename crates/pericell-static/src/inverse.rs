@@ -28,7 +28,9 @@ use thiserror::Error;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CalibrationOptions {
     /// Relative tolerance on `E` and `ν` (for `ν`, relative to
-    /// `max(|ν*|, 0.1)` so that a target near 0 is reachable). Default 10⁻³.
+    /// `max(|ν*|, 0.1)` so that a target near 0 is reachable). Default 10⁻⁴,
+    /// which meets a 0.1 % requirement with margin at the cost of about one
+    /// more static solve.
     pub tolerance: f64,
     /// Static solves allowed for the corrections. Default 20.
     pub max_iterations: usize,
@@ -41,7 +43,7 @@ pub struct CalibrationOptions {
 impl Default for CalibrationOptions {
     fn default() -> Self {
         Self {
-            tolerance: 1e-3,
+            tolerance: 1e-4,
             max_iterations: 20,
             max_shear_ratio: 1.0,
         }

@@ -304,18 +304,29 @@ impl<'a, const B: usize> Numeric<'a, B> {
         self.rows.row_ptr.len() - 1
     }
 
-    /// `y = K x`.
+    /// `y = K x`. Row by row of each block row, so that only one row of
+    /// `NRHS` accumulators is live (they stay in registers), reading the
+    /// block row's `x` blocks from cache `B` times.
     fn multiply(&self, x: &[Node<B>], y: &mut [Node<B>]) {
         y.par_chunks_mut(CHUNK_NODES)
             .enumerate()
             .for_each(|(ch, yc)| {
                 for (lp, yp) in yc.iter_mut().enumerate() {
                     let p = ch * CHUNK_NODES + lp;
-                    let mut acc = [[0.0; NRHS]; B];
-                    for e in self.rows.row_ptr[p]..self.rows.row_ptr[p + 1] {
-                        block_mul_add::<B>(&mut acc, &self.val[e], &x[self.rows.col[e]]);
+                    let blocks = self.rows.row_ptr[p]..self.rows.row_ptr[p + 1];
+                    for (r, yr) in yp.iter_mut().enumerate() {
+                        let mut acc = [0.0; NRHS];
+                        for e in blocks.clone() {
+                            let a = &self.val[e][r];
+                            let xq = &x[self.rows.col[e]];
+                            for c in 0..B {
+                                for k in 0..NRHS {
+                                    acc[k] += a[c] * xq[c][k];
+                                }
+                            }
+                        }
+                        *yr = acc;
                     }
-                    *yp = acc;
                 }
             });
     }

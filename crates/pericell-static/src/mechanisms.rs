@@ -158,19 +158,17 @@ fn keep_largest_cluster(alive: &mut [bool], bonds: &[BondGeometry]) -> bool {
         }
     }
     let mut size = vec![0usize; n];
-    for p in 0..n {
-        if alive[p] {
-            let r = root(&mut parent, p);
-            size[r] += 1;
-        }
+    for (p, _) in alive.iter().enumerate().filter(|(_, a)| **a) {
+        let r = root(&mut parent, p);
+        size[r] += 1;
     }
     let Some(best) = (0..n).max_by(|&a, &b| size[a].cmp(&size[b]).then(b.cmp(&a))) else {
         return false;
     };
     let mut changed = false;
-    for p in 0..n {
-        if alive[p] && root(&mut parent, p) != best {
-            alive[p] = false;
+    for (p, a) in alive.iter_mut().enumerate() {
+        if *a && root(&mut parent, p) != best {
+            *a = false;
             changed = true;
         }
     }

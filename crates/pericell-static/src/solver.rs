@@ -23,16 +23,32 @@
 //! Mechanisms are removed first ([`crate::mechanisms`]); after solving, the
 //! residual `‖K_uu X + K_uE‖ / ‖K_uE‖` of every column is checked and a
 //! solution above [`SolverOptions::residual_tolerance`] is an error, never a
-//! silently wrong stiffness.
+//! silently wrong stiffness. A mechanism spanning several particles (rows
+//! that slide, particles that spin like gears) makes `K_uu` singular: the
+//! direct solver reports it ([`StaticError::CollectiveMechanism`]). The
+//! stiffness is nevertheless well defined: the full matrix is positive
+//! semi-definite, so `K_uu m = 0` implies `K_Eu m = 0` and no macroscopic
+//! strain loads such a mode; conjugate gradients, which stay in the range
+//! of `K_uu`, return it (the field's component along the mechanism is then
+//! the one of the affine starting field: arbitrary, but it stores no energy
+//! and carries no stress).
 //!
-//! **Direct or iterative.** The sparse Cholesky factor of a 3D network grows
-//! faster than the matrix (fill of order `N^{4/3}` entries, work of order
-//! `N²` with minimum-degree ordering), while conjugate gradients need only
-//! the matrix. `SolverKind::Auto` runs the (cheap) symbolic analysis, which
-//! predicts the factor's size and work, and switches to conjugate gradients
-//! when the factor would exceed [`SolverOptions::direct_max_factor_bytes`]
-//! or the work [`SolverOptions::direct_max_flops`]. The defaults come from
-//! the measurements documented on [`SolverOptions`].
+//! **Direct or iterative.** The sparse Cholesky factor of a 3D network fills
+//! in (about `N^{4/3}` entries and `N²` work with minimum-degree ordering):
+//! at `I_r = 1.5` (≈ 15 bonds per particle) the factor of N = 2000 particles
+//! already holds 26·10⁶ entries (0.2 GB, 43 % of a dense lower triangle) and
+//! takes 4.6·10¹⁰ multiply-adds, and N = 10 000 would need ~2 GB and
+//! ~10¹² multiply-adds. Conjugate gradients with a two-level preconditioner
+//! (block Jacobi plus the rigid-body modes of particle aggregates as a
+//! coarse space) need about 45 iterations whatever N, each a few
+//! multiply-adds per stored entry, so their cost and memory grow linearly.
+//! `SolverKind::Auto` runs the cheap symbolic analysis, which predicts the
+//! factor's size and work, and keeps the direct solver only while the work
+//! is below [`SolverOptions::direct_max_flops_per_entry`] times the matrix
+//! entries and the factor below [`SolverOptions::direct_max_factor_bytes`]:
+//! with the defaults the switch happens near N ≈ 300–400 particles at
+//! `I_r = 1.5`, where both take a few hundredths of a second (measurements
+//! on [`SolverOptions`]).
 
 use crate::{
     analytical::check_moduli,
@@ -69,11 +85,17 @@ pub struct SolverOptions {
     /// Direct, iterative, or chosen from the predicted factor. Default `Auto`.
     pub kind: SolverKind,
     /// `Auto` uses the direct solver only while its Cholesky factor takes
-    /// at most this many bytes. Default 4 GiB.
+    /// at most this many bytes. Default 2 GiB.
     pub direct_max_factor_bytes: usize,
-    /// `Auto` uses the direct solver only while the factorization takes at
-    /// most this many multiply-adds. Default 2·10¹¹.
-    pub direct_max_flops: f64,
+    /// `Auto` uses the direct solver only while the predicted factorization
+    /// work (multiply-adds) is at most this many times the number of stored
+    /// matrix entries. Conjugate gradients cost about 50 iterations of a few
+    /// dozen multiply-adds per entry, at a lower rate than the dense kernels
+    /// of the factorization; measured on 2 cores at `I_r = 1.5`, the two
+    /// break even near N = 300 particles (ratio ≈ 5·10³) and conjugate
+    /// gradients win by 2.5× at N = 600, 4× at N = 1000 and 10× at
+    /// N = 2000, where the factor already takes 10× the memory. Default 5·10³.
+    pub direct_max_flops_per_entry: f64,
     /// Relative residual at which conjugate gradients stop. Default 10⁻⁹.
     pub cg_tolerance: f64,
     /// Iteration limit of conjugate gradients. Default 20 000.
@@ -87,8 +109,8 @@ impl Default for SolverOptions {
     fn default() -> Self {
         Self {
             kind: SolverKind::Auto,
-            direct_max_factor_bytes: 4 << 30,
-            direct_max_flops: 2e11,
+            direct_max_factor_bytes: 2 << 30,
+            direct_max_flops_per_entry: 5e3,
             cg_tolerance: 1e-9,
             cg_max_iterations: 20_000,
             residual_tolerance: 1e-6,
@@ -356,22 +378,32 @@ impl StaticSolver {
             }
         };
         let clock = Instant::now();
-        let residual = check_residual(layout, &asm, &x)?;
+        let mut kx = vec![0.0; x.len()];
+        layout.multiply(&asm.values, &x, &mut kx, NRHS);
+        let residual = relative_residual(ndof, &asm, &kx);
         t.check = clock.elapsed().as_secs_f64();
-        if !(residual <= self.options.residual_tolerance) {
+        if residual.is_nan() || residual > self.options.residual_tolerance {
             return Err(StaticError::Inaccurate {
                 residual,
                 tolerance: self.options.residual_tolerance,
             });
         }
+        // The energy of the computed field x = X e:
+        // V C = K_EE + K_uEᵀ X + Xᵀ K_uE + Xᵀ K_uu X. For the exact X this
+        // is the Schur complement K_EE + K_uEᵀ X; for an approximate X it is
+        // an upper bound whose error is quadratic in the error of X (the
+        // exact X minimizes the energy), and it is consistent with the
+        // bond energies of the field.
         let mut schur = asm.k_ee;
         for i in 0..NRHS {
+            let (ue_i, x_i) = (column(&asm.k_ue, ndof, i), column(&x, ndof, i));
             for j in 0..NRHS {
-                let (a, b) = (
-                    &asm.k_ue[i * ndof..(i + 1) * ndof],
-                    &x[j * ndof..(j + 1) * ndof],
+                let (ue_j, x_j, kx_j) = (
+                    column(&asm.k_ue, ndof, j),
+                    column(&x, ndof, j),
+                    column(&kx, ndof, j),
                 );
-                schur[(i, j)] += a.iter().zip(b).map(|(p, q)| p * q).sum::<f64>();
+                schur[(i, j)] += dot(ue_i, x_j) + dot(x_i, ue_j) + dot(x_i, kx_j);
             }
         }
         let c: Matrix6<f64> = 0.5 * (schur + schur.transpose()) / self.volume;
@@ -399,11 +431,17 @@ impl StaticSolver {
     }
 }
 
-/// `max_c ‖K_uu X_c + K_uE,c‖ / ‖K_uE,c‖`.
-fn check_residual(layout: &Layout, asm: &Assembled, x: &[f64]) -> Result<f64, StaticError> {
-    let ndof = layout.ndof();
-    let mut y = vec![0.0; x.len()];
-    layout.multiply(&asm.values, x, &mut y, NRHS);
+/// Column `i` of a column-major `ndof × 6` array.
+fn column(v: &[f64], ndof: usize, i: usize) -> &[f64] {
+    &v[i * ndof..(i + 1) * ndof]
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(p, q)| p * q).sum()
+}
+
+/// `max_c ‖K_uu X_c + K_uE,c‖ / ‖K_uE,c‖`, from `kx = K_uu X`.
+fn relative_residual(ndof: usize, asm: &Assembled, kx: &[f64]) -> f64 {
     let mut worst = 0.0f64;
     for c in 0..NRHS {
         let range = c * ndof..(c + 1) * ndof;
@@ -412,7 +450,7 @@ fn check_residual(layout: &Layout, asm: &Assembled, x: &[f64]) -> Result<f64, St
             .map(|v| v * v)
             .sum::<f64>()
             .sqrt();
-        let rn = y[range.clone()]
+        let rn = kx[range.clone()]
             .iter()
             .zip(&asm.k_ue[range])
             .map(|(a, b)| (a + b) * (a + b))
@@ -420,11 +458,11 @@ fn check_residual(layout: &Layout, asm: &Assembled, x: &[f64]) -> Result<f64, St
             .sqrt();
         let rel = if bn > 0.0 { rn / bn } else { rn };
         if !rel.is_finite() {
-            return Ok(f64::INFINITY);
+            return f64::INFINITY;
         }
         worst = worst.max(rel);
     }
-    Ok(worst)
+    worst
 }
 
 impl System {
@@ -458,7 +496,7 @@ impl System {
                 info.factor_entries = Some(sym.factor_len());
                 info.factor_flops = Some(sym.flops);
                 let too_big = sym.factor_len().saturating_mul(8) > options.direct_max_factor_bytes
-                    || sym.flops > options.direct_max_flops;
+                    || sym.flops > options.direct_max_flops_per_entry * layout.row_idx.len() as f64;
                 if kind == SolverKind::Auto && too_big {
                     Backend::Iterative(BlockRows::new(&layout, positions, h_inv))
                 } else {

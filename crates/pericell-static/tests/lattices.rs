@@ -30,15 +30,19 @@ const R: f64 = 1e-3;
 
 fn fcc_closed_form(e_b: f64, g_b: f64) -> Voigt6 {
     let c = 3.0 * std::f64::consts::PI / 2f64.sqrt();
-    let (c11, c12, c44) = (c * (e_b + g_b) / 6.0, c * (e_b - g_b) / 12.0, c * (e_b + g_b) / 12.0);
-    let mut d = [[0.0; 6]; 6];
-    for i in 0..3 {
-        for j in 0..3 {
-            d[i][j] = if i == j { c11 } else { c12 };
-        }
-        d[i + 3][i + 3] = c44;
-    }
-    d
+    let (c11, c12, c44) = (
+        c * (e_b + g_b) / 6.0,
+        c * (e_b - g_b) / 12.0,
+        c * (e_b + g_b) / 12.0,
+    );
+    std::array::from_fn(|i| {
+        std::array::from_fn(|j| match (i < 3 && j < 3, i == j) {
+            (true, true) => c11,
+            (true, false) => c12,
+            (false, true) => c44,
+            (false, false) => 0.0,
+        })
+    })
 }
 
 fn fcc() -> (pericell_core::Packing, BondNetwork) {
@@ -64,7 +68,10 @@ fn fcc_static_equals_affine_equals_closed_form() {
         let g_b = alpha * e_b;
         let exact = fcc_closed_form(e_b, g_b);
         let affine = affine_stiffness(&p, &net, e_b, g_b).unwrap();
-        assert!(relative_difference(&affine, &exact) < 1e-13, "affine α = {alpha}");
+        assert!(
+            relative_difference(&affine, &exact) < 1e-13,
+            "affine α = {alpha}"
+        );
         for kind in [SolverKind::Direct, SolverKind::Iterative] {
             let s = solver(&p, &net, kind);
             assert!(s.removed_particles().is_empty());
@@ -84,7 +91,11 @@ fn fcc_field_is_affine_without_rotation() {
     let f = s.response(30e9, 6e9, e).unwrap();
     let em = pericell_core::voigt::voigt_to_strain(&e);
     // The fixed particle does not move; every other one follows E (x − x_f).
-    let fixed = f.displacements.iter().position(|u| u.norm() == 0.0).unwrap();
+    let fixed = f
+        .displacements
+        .iter()
+        .position(|u| u.norm() == 0.0)
+        .unwrap();
     let x = p.positions();
     for (k, u) in f.displacements.iter().enumerate() {
         let affine = em * (x[k] - x[fixed]);
@@ -120,17 +131,25 @@ fn simple_cubic_collective_mechanisms() {
     assert!(direct.removed_particles_central().unwrap().is_empty());
     for g_b in [0.0, 9e9] {
         assert!(
-            matches!(direct.stiffness(30e9, g_b), Err(StaticError::CollectiveMechanism { .. })),
+            matches!(
+                direct.stiffness(30e9, g_b),
+                Err(StaticError::CollectiveMechanism { .. })
+            ),
             "G_b = {g_b}"
         );
-        let c = solver(&p, &net, SolverKind::Iterative).stiffness(30e9, g_b).unwrap();
+        let c = solver(&p, &net, SolverKind::Iterative)
+            .stiffness(30e9, g_b)
+            .unwrap();
         let affine = affine_stiffness(&p, &net, 30e9, g_b).unwrap();
         let scale = affine[0][0];
-        for i in 0..6 {
-            for j in 0..6 {
-                assert!((c.voigt[i][j] - affine[i][j]).abs() < 1e-8 * scale, "G_b = {g_b}");
-            }
-        }
+        let worst = c
+            .voigt
+            .iter()
+            .flatten()
+            .zip(affine.iter().flatten())
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-8 * scale, "G_b = {g_b}: {worst:e}");
     }
     // An odd lattice cannot close the gear pattern periodically: it is rigid
     // with shear springs, centro-symmetric with isotropic fabric, so

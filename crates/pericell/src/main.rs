@@ -3,8 +3,10 @@
 //! the thread pool, and prints a one-line error; each command lives in its
 //! own module.
 
+mod cmd_elastic;
 mod cmd_inspect;
 mod cmd_pack;
+mod cmd_run;
 mod progress;
 
 use clap::{Parser, Subcommand};
@@ -26,6 +28,10 @@ enum Command {
     Pack(cmd_pack::PackArgs),
     /// Bond a packing and print the statistics of its bond network.
     Inspect(cmd_inspect::InspectArgs),
+    /// Macroscopic elastic stiffness of a bonded packing, or E_b, G_b from E, ν.
+    Elastic(cmd_elastic::ElasticArgs),
+    /// Load a bonded periodic cell along a path from a TOML config.
+    Run(cmd_run::RunArgs),
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -39,6 +45,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Pack(a) => cmd_pack::run(a),
         Command::Inspect(a) => cmd_inspect::run(a),
+        Command::Elastic(a) => cmd_elastic::run(a),
+        Command::Run(a) => cmd_run::run(a),
     }
 }
 

@@ -161,3 +161,103 @@ fn every_command_has_help() {
         assert!(String::from_utf8_lossy(&out.stdout).contains("Usage"));
     }
 }
+
+#[test]
+fn elastic_reports_all_methods_and_inverts() {
+    let packing = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/packing-2000.txt"
+    );
+    let out = pericell()
+        .args([
+            "elastic",
+            packing,
+            "--interaction-ratio",
+            "1.5",
+            "--shear-ratio",
+            "0.2",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    let v = json(&out);
+    for k in ["bonds", "particles", "removed_particles", "seconds"] {
+        assert!(v.get(k).is_some(), "missing key {k}");
+    }
+    let e = |m: &str| v[m]["E"].as_f64().unwrap();
+    for m in ["static", "affine", "isotropic"] {
+        for k in ["stiffness", "E", "nu", "E_over_Eb", "anisotropy"] {
+            assert!(v[m].get(k).is_some(), "missing {m}.{k}");
+        }
+    }
+    assert!(
+        e("static") < e("affine"),
+        "the affine tensor is an upper bound"
+    );
+    assert!((e("affine") / e("isotropic") - 1.0).abs() < 0.03);
+
+    let d = tmp("elastic");
+    let fig = d.join("fig67.svg");
+    let out = pericell()
+        .args([
+            "elastic",
+            packing,
+            "--interaction-ratio",
+            "1.2,1.5",
+            "--shear-ratio",
+            "0,0.5",
+            "--json",
+            "--plot",
+        ])
+        .arg(&fig)
+        .output()
+        .unwrap();
+    let v = json(&out);
+    assert_eq!(v["rows"].as_array().unwrap().len(), 4);
+    assert!(fig.exists() && d.join("fig67.csv").exists());
+
+    let out = pericell()
+        .args([
+            "elastic",
+            packing,
+            "--interaction-ratio",
+            "1.5",
+            "--target-E",
+            "3e10",
+            "--target-nu",
+            "0.2",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    let v = json(&out);
+    for k in [
+        "young_bond",
+        "shear_bond",
+        "shear_ratio",
+        "achieved_E",
+        "achieved_nu",
+        "nu_range",
+    ] {
+        assert!(v.get(k).is_some(), "missing key {k}");
+    }
+    assert!((v["achieved_E"].as_f64().unwrap() / 3e10 - 1.0).abs() < 1e-3);
+    assert!((v["achieved_nu"].as_f64().unwrap() - 0.2).abs() < 2e-4);
+
+    let out = pericell()
+        .args([
+            "elastic",
+            packing,
+            "--interaction-ratio",
+            "1.5",
+            "--target-E",
+            "3e10",
+            "--target-nu",
+            "0.35",
+        ])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("outside the range"), "{err}");
+}

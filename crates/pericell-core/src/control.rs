@@ -1,0 +1,568 @@
+//! Mixed stress/strain control of a periodic cell (the paper's "strain
+//! predictor", §3.2; design.md §4).
+//!
+//! Strains and stresses are written in Mandel form (`ε_M = [ε11, ε22, ε33,
+//! √2ε23, √2ε13, √2ε12]`, same for σ) so that `σ:ε = σ_M·ε_M` and rotations of
+//! Voigt space are orthogonal matrices. A path chooses an orthonormal basis
+//! `Q` of that space (rows); its components `a = Q ε_M`, `b = Q σ_M` are each
+//! either strain- or stress-prescribed, as piecewise-linear functions of a
+//! progress parameter `t`. Uniaxial tension is the Cartesian basis with `a_1`
+//! prescribed and `b_2..b_6 = 0`; a proportional plane-stress path
+//! `σ_yy = k σ_xx` uses a basis whose first vector is `(1, k, 0, …)/√(1+k²)`.
+//!
+//! Each step the unknown strain increments come from the tangent stiffness
+//! estimate `K = Q C_M Qᵀ`, partitioned into prescribed-strain (P) and
+//! prescribed-stress (S) components:
+//!
+//! `Δa_S = K_SS⁻¹ (Δb_S − K_SP Δa_P)`,
+//! `Δb_S = b*_S(t+Δt) − b*_S(t) + g (b*_S(t) − b_S)`,
+//!
+//! with the measured stress error corrected at gain `g`. `K` starts from the
+//! analytical (affine) stiffness of the actual bond list — no user estimate
+//! of E or ν — and is updated from measured secant responses over windows of
+//! steps (Broyden's rank-one update), so it follows the material as it
+//! softens. Stress-controlled increments are capped at a multiple of the
+//! driving increment so that a poor estimate cannot jolt the cell.
+
+use nalgebra::{Matrix6, Vector6};
+use serde::{Deserialize, Serialize};
+
+const S2: f64 = std::f64::consts::SQRT_2;
+
+/// Voigt strain (engineering shears) → Mandel.
+pub fn strain_voigt_to_mandel(e: &[f64; 6]) -> Vector6<f64> {
+    Vector6::new(e[0], e[1], e[2], e[3] / S2, e[4] / S2, e[5] / S2)
+}
+
+/// Mandel strain → Voigt (engineering shears).
+pub fn strain_mandel_to_voigt(e: &Vector6<f64>) -> [f64; 6] {
+    [e[0], e[1], e[2], e[3] * S2, e[4] * S2, e[5] * S2]
+}
+
+/// Voigt stress → Mandel.
+pub fn stress_voigt_to_mandel(s: &[f64; 6]) -> Vector6<f64> {
+    Vector6::new(s[0], s[1], s[2], s[3] * S2, s[4] * S2, s[5] * S2)
+}
+
+/// Mandel stress → Voigt.
+pub fn stress_mandel_to_voigt(s: &Vector6<f64>) -> [f64; 6] {
+    [s[0], s[1], s[2], s[3] / S2, s[4] / S2, s[5] / S2]
+}
+
+/// Voigt stiffness (Voigt strain with engineering shears → Voigt stress) →
+/// Mandel stiffness.
+pub fn stiffness_voigt_to_mandel(c: &[[f64; 6]; 6]) -> Matrix6<f64> {
+    let w = |i: usize| if i < 3 { 1.0 } else { S2 };
+    Matrix6::from_fn(|i, j| c[i][j] * w(i) * w(j))
+}
+
+/// A piecewise-linear function of the progress parameter, constant beyond
+/// its first and last knots.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Ramp {
+    /// `(t, value)` knots with increasing `t`.
+    pub knots: Vec<(f64, f64)>,
+}
+
+impl Ramp {
+    /// A constant.
+    pub fn constant(v: f64) -> Self {
+        Self {
+            knots: vec![(0.0, v)],
+        }
+    }
+
+    /// `value = slope · t`.
+    pub fn linear(slope: f64) -> Self {
+        Self {
+            knots: vec![(0.0, 0.0), (1.0, slope)],
+        }
+    }
+
+    /// Value at `t` (extrapolated linearly past the last knot when there are
+    /// two or more, so a linear ramp keeps growing).
+    pub fn at(&self, t: f64) -> f64 {
+        let k = &self.knots;
+        match k.len() {
+            0 => 0.0,
+            1 => k[0].1,
+            n => {
+                let seg = (1..n).find(|&i| t <= k[i].0).unwrap_or(n - 1);
+                let (t0, v0) = k[seg - 1];
+                let (t1, v1) = k[seg];
+                if t <= t0 && seg == 1 {
+                    return v0;
+                }
+                v0 + (v1 - v0) * (t - t0) / (t1 - t0)
+            }
+        }
+    }
+}
+
+/// What a component of the path prescribes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Prescribed {
+    /// The strain component `a_k(t)`.
+    Strain(Ramp),
+    /// The stress component `b_k(t)` (Pa).
+    Stress(Ramp),
+}
+
+/// A loading path: an orthonormal basis of Mandel space and what each of
+/// its six components prescribes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LoadPath {
+    /// Basis vectors (rows), orthonormal in Mandel space.
+    pub basis: [[f64; 6]; 6],
+    /// The six components.
+    pub components: [Prescribed; 6],
+}
+
+impl LoadPath {
+    /// Cartesian basis with the given components.
+    pub fn cartesian(components: [Prescribed; 6]) -> Self {
+        let mut basis = [[0.0; 6]; 6];
+        for (i, row) in basis.iter_mut().enumerate() {
+            row[i] = 1.0;
+        }
+        Self { basis, components }
+    }
+
+    /// Uniaxial stress along x driven by `ε_xx = rate · t` (rate > 0 tension,
+    /// < 0 compression); the five other stresses are zero.
+    pub fn uniaxial(rate: f64) -> Self {
+        let z = || Prescribed::Stress(Ramp::constant(0.0));
+        Self::cartesian([
+            Prescribed::Strain(Ramp::linear(rate)),
+            z(),
+            z(),
+            z(),
+            z(),
+            z(),
+        ])
+    }
+
+    /// Simple shear: engineering `γ_xy = rate · t`, other stresses zero.
+    pub fn simple_shear(rate: f64) -> Self {
+        let z = || Prescribed::Stress(Ramp::constant(0.0));
+        // Mandel component 6 is √2 ε_xy = γ_xy/√2.
+        let mut p = Self::cartesian([z(), z(), z(), z(), z(), z()]);
+        p.components[5] = Prescribed::Strain(Ramp::linear(rate / S2));
+        p
+    }
+
+    /// Pure shear: `ε_xx = −ε_yy = rate · t`, other stresses zero. In the
+    /// basis `(1, −1, 0)/√2, (1, 1, 0)/√2, z, shears`.
+    pub fn pure_shear(rate: f64) -> Self {
+        let z = || Prescribed::Stress(Ramp::constant(0.0));
+        let mut basis = [[0.0; 6]; 6];
+        basis[0][0] = 1.0 / S2;
+        basis[0][1] = -1.0 / S2;
+        basis[1][0] = 1.0 / S2;
+        basis[1][1] = 1.0 / S2;
+        basis[2][2] = 1.0;
+        basis[3][3] = 1.0;
+        basis[4][4] = 1.0;
+        basis[5][5] = 1.0;
+        Self {
+            basis,
+            components: [
+                Prescribed::Strain(Ramp::linear(rate * S2)),
+                z(),
+                z(),
+                z(),
+                z(),
+                z(),
+            ],
+        }
+    }
+
+    /// Hydrostatic strain: `ε_xx = ε_yy = ε_zz = rate · t`, shears zero stress.
+    pub fn hydrostatic(rate: f64) -> Self {
+        let z = || Prescribed::Stress(Ramp::constant(0.0));
+        let e = || Prescribed::Strain(Ramp::linear(rate));
+        Self::cartesian([e(), e(), e(), z(), z(), z()])
+    }
+
+    /// Proportional plane stress `σ_yy = k σ_xx`, `σ_zz = 0`, no shear,
+    /// driven by the strain along the stress direction `d = (1, k)/√(1+k²)`:
+    /// `a_1 = d · (ε_xx, ε_yy) = rate · t`.
+    pub fn biaxial(ratio: f64, rate: f64) -> Self {
+        let z = || Prescribed::Stress(Ramp::constant(0.0));
+        let n = (1.0 + ratio * ratio).sqrt();
+        let mut basis = [[0.0; 6]; 6];
+        basis[0][0] = 1.0 / n;
+        basis[0][1] = ratio / n;
+        basis[1][0] = -ratio / n;
+        basis[1][1] = 1.0 / n;
+        basis[2][2] = 1.0;
+        basis[3][3] = 1.0;
+        basis[4][4] = 1.0;
+        basis[5][5] = 1.0;
+        Self {
+            basis,
+            components: [
+                Prescribed::Strain(Ramp::linear(rate)),
+                z(),
+                z(),
+                z(),
+                z(),
+                z(),
+            ],
+        }
+    }
+
+    /// Plane stress along the direction at `theta` (radians) in the
+    /// `(σ_xx, σ_yy)` plane: `σ ∝ (cos θ, sin θ)`, `σ_zz` and shears zero,
+    /// driven by the strain along that direction, `a_1 = rate · t`. θ = 0 is
+    /// uniaxial tension along x, θ = π uniaxial compression, θ = 5π/4
+    /// equibiaxial compression.
+    pub fn plane_stress(theta: f64, rate: f64) -> Self {
+        let z = || Prescribed::Stress(Ramp::constant(0.0));
+        let (s, c) = theta.sin_cos();
+        let mut basis = [[0.0; 6]; 6];
+        basis[0][0] = c;
+        basis[0][1] = s;
+        basis[1][0] = -s;
+        basis[1][1] = c;
+        basis[2][2] = 1.0;
+        basis[3][3] = 1.0;
+        basis[4][4] = 1.0;
+        basis[5][5] = 1.0;
+        Self {
+            basis,
+            components: [
+                Prescribed::Strain(Ramp::linear(rate)),
+                z(),
+                z(),
+                z(),
+                z(),
+                z(),
+            ],
+        }
+    }
+
+    /// The basis as a matrix (rows are basis vectors).
+    pub fn q(&self) -> Matrix6<f64> {
+        Matrix6::from_fn(|i, j| self.basis[i][j])
+    }
+
+    /// Largest deviation of `Q Qᵀ` from the identity.
+    pub fn orthonormality_error(&self) -> f64 {
+        let q = self.q();
+        (q * q.transpose() - Matrix6::identity()).abs().max()
+    }
+}
+
+/// Settings of the controller.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ControlParams {
+    /// Gain on the measured stress error, in (0, 1]. Default 0.3.
+    pub gain: f64,
+    /// Steps per secant update of the stiffness. Default 25.
+    pub window: usize,
+    /// Cap on a stress-controlled strain increment, as a multiple of the
+    /// largest strain-controlled increment of the same step. Default 5.
+    pub cap_ratio: f64,
+}
+
+impl Default for ControlParams {
+    fn default() -> Self {
+        Self {
+            gain: 0.3,
+            window: 25,
+            cap_ratio: 5.0,
+        }
+    }
+}
+
+/// The strain predictor of a mixed path.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct MixedControl {
+    path: LoadPath,
+    params: ControlParams,
+    /// Tangent stiffness estimate in the path basis (Mandel).
+    k: Matrix6<f64>,
+    k0: Matrix6<f64>,
+    window_start: Option<(Vector6<f64>, Vector6<f64>)>,
+    steps: usize,
+}
+
+impl MixedControl {
+    /// A controller for `path` starting from the Voigt stiffness `c0`
+    /// (e.g. the affine stiffness of the bond list).
+    pub fn new(path: LoadPath, c0: &[[f64; 6]; 6], params: ControlParams) -> Self {
+        let q = path.q();
+        let k = q * stiffness_voigt_to_mandel(c0) * q.transpose();
+        Self {
+            path,
+            params,
+            k,
+            k0: k,
+            window_start: None,
+            steps: 0,
+        }
+    }
+
+    /// The path.
+    pub fn path(&self) -> &LoadPath {
+        &self.path
+    }
+
+    /// Current tangent estimate in the path basis.
+    pub fn stiffness(&self) -> &Matrix6<f64> {
+        &self.k
+    }
+
+    /// Components `(a, b)` of a Voigt strain and stress in the path basis.
+    pub fn components(&self, strain: &[f64; 6], stress: &[f64; 6]) -> (Vector6<f64>, Vector6<f64>) {
+        let q = self.path.q();
+        (
+            q * strain_voigt_to_mandel(strain),
+            q * stress_voigt_to_mandel(stress),
+        )
+    }
+
+    /// The prescribed value of component `k` at `t` and whether it is a strain.
+    pub fn target(&self, k: usize, t: f64) -> (f64, bool) {
+        match &self.path.components[k] {
+            Prescribed::Strain(r) => (r.at(t), true),
+            Prescribed::Stress(r) => (r.at(t), false),
+        }
+    }
+
+    /// The Voigt strain increment (engineering shears) that moves the cell
+    /// from progress `t` to `t_next`, given the measured strain and stress.
+    pub fn increment(
+        &mut self,
+        t: f64,
+        t_next: f64,
+        strain: &[f64; 6],
+        stress: &[f64; 6],
+    ) -> [f64; 6] {
+        let (a, b) = self.components(strain, stress);
+        self.secant_update(&a, &b);
+        let mut da = Vector6::zeros();
+        let mut p_idx = Vec::with_capacity(6);
+        let mut s_idx = Vec::with_capacity(6);
+        let mut db_s = Vec::with_capacity(6);
+        for k in 0..6 {
+            let (now, is_strain) = self.target(k, t);
+            let (next, _) = self.target(k, t_next);
+            if is_strain {
+                p_idx.push(k);
+                da[k] = next - a[k];
+            } else {
+                s_idx.push(k);
+                db_s.push(next - now + self.params.gain * (now - b[k]));
+            }
+        }
+        if !s_idx.is_empty() {
+            let ns = s_idx.len();
+            let kss = nalgebra::DMatrix::from_fn(ns, ns, |i, j| self.k[(s_idx[i], s_idx[j])]);
+            let rhs = nalgebra::DVector::from_fn(ns, |i, _| {
+                db_s[i]
+                    - p_idx
+                        .iter()
+                        .map(|&p| self.k[(s_idx[i], p)] * da[p])
+                        .sum::<f64>()
+            });
+            let sol = match kss.clone().cholesky() {
+                Some(ch) => ch.solve(&rhs),
+                None => {
+                    // The estimate lost definiteness: fall back to the start.
+                    self.k = self.k0;
+                    let kss =
+                        nalgebra::DMatrix::from_fn(ns, ns, |i, j| self.k[(s_idx[i], s_idx[j])]);
+                    kss.lu()
+                        .solve(&rhs)
+                        .unwrap_or_else(|| nalgebra::DVector::zeros(ns))
+                }
+            };
+            let drive = p_idx.iter().map(|&p| da[p].abs()).fold(0.0, f64::max);
+            let cap = if drive > 0.0 {
+                self.params.cap_ratio * drive
+            } else {
+                f64::INFINITY
+            };
+            for (i, &s) in s_idx.iter().enumerate() {
+                da[s] = sol[i].clamp(-cap, cap);
+            }
+        }
+        self.steps += 1;
+        let de_m = self.path.q().transpose() * da;
+        strain_mandel_to_voigt(&de_m)
+    }
+
+    /// Broyden update of `K` from the secant response over the last window.
+    fn secant_update(&mut self, a: &Vector6<f64>, b: &Vector6<f64>) {
+        match self.window_start {
+            None => self.window_start = Some((*a, *b)),
+            Some((a0, b0)) if self.steps.is_multiple_of(self.params.window.max(1)) => {
+                let da = a - a0;
+                let db = b - b0;
+                let n2 = da.norm_squared();
+                // Ignore windows whose strain change is round-off.
+                if n2 > 1e-24 {
+                    self.k += (db - self.k * da) * da.transpose() / n2;
+                    // Keep the estimate symmetric (an elastic-like tangent).
+                    self.k = 0.5 * (self.k + self.k.transpose());
+                }
+                self.window_start = Some((*a, *b));
+            }
+            Some(_) => {}
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Isotropic Voigt stiffness.
+    fn iso(e: f64, nu: f64) -> [[f64; 6]; 6] {
+        let l = e * nu / ((1.0 + nu) * (1.0 - 2.0 * nu));
+        let g = e / (2.0 * (1.0 + nu));
+        std::array::from_fn(|i| {
+            std::array::from_fn(|j| match (i < 3, j < 3) {
+                (true, true) => l + if i == j { 2.0 * g } else { 0.0 },
+                _ if i == j => g,
+                _ => 0.0,
+            })
+        })
+    }
+
+    fn apply(c: &[[f64; 6]; 6], e: &[f64; 6]) -> [f64; 6] {
+        std::array::from_fn(|i| (0..6).map(|j| c[i][j] * e[j]).sum())
+    }
+
+    /// Drive a linear material (stiffness `real`) with a controller that
+    /// starts from a wrong estimate `guess`; returns the final strain/stress.
+    fn drive(
+        path: LoadPath,
+        real: [[f64; 6]; 6],
+        guess: [[f64; 6]; 6],
+        steps: usize,
+    ) -> ([f64; 6], [f64; 6], MixedControl) {
+        let mut c = MixedControl::new(path, &guess, ControlParams::default());
+        let mut e = [0.0; 6];
+        let dt = 1e-3 / steps as f64;
+        for k in 0..steps {
+            let s = apply(&real, &e);
+            let de = c.increment(k as f64 * dt, (k + 1) as f64 * dt, &e, &s);
+            for i in 0..6 {
+                e[i] += de[i];
+            }
+        }
+        let s = apply(&real, &e);
+        (e, s, c)
+    }
+
+    #[test]
+    fn uniaxial_stress_on_a_linear_material_with_a_wrong_guess() {
+        let real = iso(30e9, 0.2);
+        let (e, s, _) = drive(LoadPath::uniaxial(1.0), real, iso(40e9, 0.1), 2000);
+        assert!((e[0] - 1e-3).abs() < 1e-12);
+        for &v in &s[1..] {
+            assert!(
+                v.abs() < 1e-3 * s[0].abs(),
+                "lateral stress {v} vs {}",
+                s[0]
+            );
+        }
+        assert!((s[0] - 30e9 * 1e-3).abs() < 1e-3 * s[0]);
+        assert!(
+            (e[1] / e[0] + 0.2).abs() < 1e-3,
+            "ν from the lateral strain"
+        );
+    }
+
+    #[test]
+    fn proportional_plane_stress() {
+        let real = iso(30e9, 0.2);
+        for k in [-1.0, 0.0, 0.5, 1.0] {
+            let (_, s, _) = drive(LoadPath::biaxial(k, -1.0), real, iso(35e9, 0.25), 2000);
+            let scale = s[0].abs().max(s[1].abs());
+            assert!((s[1] - k * s[0]).abs() < 1e-3 * scale, "k = {k}: {s:?}");
+            for &v in &s[2..] {
+                assert!(v.abs() < 1e-3 * scale);
+            }
+        }
+    }
+
+    #[test]
+    fn stress_prescribed_ramp_is_followed_from_the_first_steps() {
+        let real = iso(30e9, 0.2);
+        let target = 1e6;
+        let z = || Prescribed::Stress(Ramp::constant(0.0));
+        let path = LoadPath::cartesian([
+            Prescribed::Stress(Ramp::linear(target * 1e3)),
+            z(),
+            z(),
+            z(),
+            z(),
+            Prescribed::Strain(Ramp::constant(0.0)),
+        ]);
+        let mut c = MixedControl::new(path, &iso(36e9, 0.15), ControlParams::default());
+        let mut e = [0.0; 6];
+        let steps = 1000;
+        let dt = 1e-3 / steps as f64;
+        for k in 0..steps {
+            let s = apply(&real, &e);
+            let t = k as f64 * dt;
+            if k > 20 {
+                assert!(
+                    (s[0] - target * 1e3 * t).abs() < 5e-3 * target,
+                    "step {k}: {} vs {}",
+                    s[0],
+                    target * 1e3 * t
+                );
+            }
+            let de = c.increment(t, t + dt, &e, &s);
+            for i in 0..6 {
+                e[i] += de[i];
+            }
+        }
+    }
+
+    #[test]
+    fn presets_have_orthonormal_bases_and_the_right_drive() {
+        for p in [
+            LoadPath::uniaxial(1.0),
+            LoadPath::simple_shear(1.0),
+            LoadPath::pure_shear(1.0),
+            LoadPath::hydrostatic(1.0),
+            LoadPath::biaxial(0.3, 1.0),
+            LoadPath::plane_stress(1.0, 1.0),
+        ] {
+            assert!(p.orthonormality_error() < 1e-12);
+        }
+        // Simple shear: a_6 = γ/√2.
+        let (e, _, _) = drive(
+            LoadPath::simple_shear(1.0),
+            iso(30e9, 0.2),
+            iso(30e9, 0.2),
+            100,
+        );
+        assert!((e[5] - 1e-3).abs() < 1e-12);
+        let (e, _, _) = drive(
+            LoadPath::pure_shear(1.0),
+            iso(30e9, 0.2),
+            iso(30e9, 0.2),
+            100,
+        );
+        assert!((e[0] - 1e-3).abs() < 1e-12 && (e[1] + 1e-3).abs() < 1e-12);
+    }
+
+    #[test]
+    fn ramps_interpolate_and_extrapolate() {
+        let r = Ramp {
+            knots: vec![(0.0, 0.0), (1.0, 2.0), (2.0, 2.0)],
+        };
+        assert_eq!(r.at(0.5), 1.0);
+        assert_eq!(r.at(1.5), 2.0);
+        assert_eq!(r.at(-1.0), 0.0);
+        assert_eq!(Ramp::linear(3.0).at(2.0), 6.0);
+        assert_eq!(Ramp::constant(4.0).at(9.0), 4.0);
+    }
+}

@@ -1,0 +1,489 @@
+//! The engine: state, the one `step()` that runs the stages in order, and
+//! loading helpers (prescribed strain, relaxation, rigid rotation).
+
+use super::{
+    cell_motion::{check_symmetric, CellMotion},
+    energy::Energies,
+    integrate::{particle_chunk, ParticleChunk, ParticlePartial},
+    kinematics::{bond_chunk, BondPartial},
+    params::DemParams,
+    state::{bonds_from_network, Adjacency, BondData, BondOut, Particles, Scratch},
+    timestep::critical_time_step,
+    CHUNK,
+};
+use crate::{
+    law::BondLaw,
+    voigt::{strain_to_voigt, stress_to_voigt},
+    BondNetwork, CoreError, Mat3, Packing, Vec3,
+};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Bonds by damage state.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct BondCounts {
+    /// ω = 0.
+    pub intact: u64,
+    /// 0 < ω < 1.
+    pub damaged: u64,
+    /// ω = 1.
+    pub broken: u64,
+}
+
+/// Measurements of one step. Stress, strain, stored energy, unbalanced
+/// force and counts refer to the configuration the forces were computed on
+/// (the start of the step); `strain_after` includes this step's increment.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StepReport {
+    /// Steps completed, including this one.
+    pub step: u64,
+    /// Cauchy stress (Love–Weber), Pa.
+    pub stress: Mat3,
+    /// Stress in Voigt order.
+    pub stress_voigt: [f64; 6],
+    /// Small strain in global axes, from `T`.
+    pub strain: Mat3,
+    /// Strain in Voigt order (engineering shears).
+    pub strain_voigt: [f64; 6],
+    /// Strain after this step's increment.
+    pub strain_after: Mat3,
+    /// Energies.
+    pub energies: Energies,
+    /// Mean |resultant force| per particle over mean |bond force|.
+    pub unbalanced: f64,
+    /// Bond counts.
+    pub counts: BondCounts,
+    /// Time step (s).
+    pub dt: f64,
+}
+
+/// What the previous step left for the trapezoidal external work.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub(crate) struct Pending {
+    /// `V σ` (the virial `Σ sym(f ⊗ l)`) at the previous configuration.
+    pub virial: Mat3,
+    /// Cell increment `ΔF` applied after it.
+    pub delta_f: Mat3,
+}
+
+/// Quasi-static explicit DEM engine for a bond law `L` (static dispatch).
+#[derive(Debug, Clone)]
+pub struct Engine<L: BondLaw> {
+    pub(crate) law: L,
+    pub(crate) params: DemParams,
+    pub(crate) cell: CellMotion,
+    pub(crate) particles: Particles,
+    pub(crate) bonds: Vec<BondData>,
+    pub(crate) states: Vec<L::State>,
+    pub(crate) adjacency: Adjacency,
+    pub(crate) scratch: Scratch,
+    pub(crate) dt: f64,
+    pub(crate) energies: Energies,
+    pub(crate) steps: u64,
+    pub(crate) pending: Option<Pending>,
+    /// Set by [`Engine::set_velocities`]: the stored ω did not move the
+    /// particles into the current configuration, so the next bond pass
+    /// must not count a rotation increment.
+    pub(crate) fresh_velocities: bool,
+}
+
+fn matrix_from_voigt_sym(v: &[f64; 6]) -> Mat3 {
+    Mat3::new(v[0], v[5], v[4], v[5], v[1], v[3], v[4], v[3], v[2])
+}
+
+impl<L: BondLaw> Engine<L> {
+    /// An engine at rest on `packing` with the bonds of `network`, every
+    /// bond stress-free. Refuses invalid parameters and networks whose
+    /// indices do not fit the packing.
+    pub fn new(
+        packing: &Packing,
+        network: &BondNetwork,
+        law: L,
+        params: DemParams,
+    ) -> Result<Self, CoreError> {
+        params.validate()?;
+        let n = packing.len();
+        if network
+            .bonds
+            .iter()
+            .any(|b| b.i as usize >= n || b.j as usize >= n || b.i == b.j)
+        {
+            return Err(CoreError::InvalidParameter {
+                name: "network",
+                value: network.bonds.len() as f64,
+                reason: "bond indices do not fit the packing; build the network from this packing",
+            });
+        }
+        if network.bonds.len() >= (1 << 31) {
+            return Err(CoreError::InvalidParameter {
+                name: "network",
+                value: network.bonds.len() as f64,
+                reason: "at most 2³¹ bonds are supported",
+            });
+        }
+        let h = *packing.cell().h();
+        let h_inv = *packing.cell().h_inv();
+        let s: Vec<Vec3> = packing.positions().iter().map(|x| h_inv * x).collect();
+        let bonds = bonds_from_network(network, &s, &h);
+        let mut particles = Particles {
+            v: vec![Vec3::zeros(); n],
+            w: vec![Vec3::zeros(); n],
+            s,
+            radius: packing.radii().to_vec(),
+            mass: Vec::new(),
+            inertia: Vec::new(),
+        };
+        particles.set_density(params.density);
+        let mut e = Self {
+            law,
+            params,
+            cell: CellMotion::new(h),
+            adjacency: Adjacency::build(n, &bonds),
+            states: vec![L::State::default(); bonds.len()],
+            scratch: Scratch {
+                bond_out: vec![BondOut::default(); bonds.len()],
+            },
+            bonds,
+            particles,
+            dt: 0.0,
+            energies: Energies::default(),
+            steps: 0,
+            pending: None,
+            fresh_velocities: false,
+        };
+        e.dt = e.critical_time_step() * params.safety;
+        Ok(e)
+    }
+
+    /// The critical step `2/ω_max` of the current bonds (without safety).
+    pub fn critical_time_step(&self) -> f64 {
+        let (eb, gb) = self.law.moduli();
+        critical_time_step(&self.particles, &self.bonds, eb, gb)
+    }
+
+    /// Time step in use (s).
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// Overrides the time step (s); must be positive and finite.
+    pub fn set_dt(&mut self, dt: f64) -> Result<(), CoreError> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(CoreError::InvalidParameter {
+                name: "dt",
+                value: dt,
+                reason: "the time step must be positive and finite",
+            });
+        }
+        self.dt = dt;
+        Ok(())
+    }
+
+    /// Parameters.
+    pub fn params(&self) -> &DemParams {
+        &self.params
+    }
+
+    /// Sets the damping coefficient λ ∈ [0, 1).
+    pub fn set_damping(&mut self, lambda: f64) -> Result<(), CoreError> {
+        let p = DemParams {
+            damping: lambda,
+            ..self.params
+        };
+        p.validate()?;
+        self.params = p;
+        Ok(())
+    }
+
+    /// The bond law.
+    pub fn law(&self) -> &L {
+        &self.law
+    }
+
+    /// Current cell matrix `H = T H_ref`.
+    pub fn cell_matrix(&self) -> Mat3 {
+        self.cell.h()
+    }
+
+    /// The transformation `T`.
+    pub fn transformation(&self) -> Mat3 {
+        self.cell.t
+    }
+
+    /// Small strain in global axes from `T` (zero for a rigid rotation).
+    pub fn strain(&self) -> Mat3 {
+        self.cell.strain()
+    }
+
+    /// Strain in Voigt order (engineering shears).
+    pub fn strain_voigt(&self) -> [f64; 6] {
+        strain_to_voigt(&self.strain())
+    }
+
+    /// Energies after the last step.
+    pub fn energies(&self) -> &Energies {
+        &self.energies
+    }
+
+    /// Steps done.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// Particles (fractional positions are unwrapped; see [`Particles`]).
+    pub fn particles(&self) -> &Particles {
+        &self.particles
+    }
+
+    /// Bonds, sorted by `(i, j)`.
+    pub fn bonds(&self) -> &[BondData] {
+        &self.bonds
+    }
+
+    /// Law states, one per bond.
+    pub fn bond_states(&self) -> &[L::State] {
+        &self.states
+    }
+
+    /// Bond forces and torques of the last step (force on `i`; `−force` on `j`).
+    pub fn bond_forces(&self) -> &[crate::dem::state::BondOut] {
+        &self.scratch.bond_out
+    }
+
+    /// Cartesian positions wrapped into the cell.
+    pub fn positions_wrapped(&self) -> Vec<Vec3> {
+        let h = self.cell.h();
+        self.particles
+            .s
+            .iter()
+            .map(|s| h * crate::PeriodicCell::wrap_fractional(s))
+            .collect()
+    }
+
+    /// Sets fluctuation and angular velocities (e.g. for energy tests).
+    pub fn set_velocities(&mut self, v: &[Vec3], w: &[Vec3]) -> Result<(), CoreError> {
+        let n = self.particles.len();
+        if v.len() != n || w.len() != n {
+            return Err(CoreError::InvalidParameter {
+                name: "velocities",
+                value: v.len().min(w.len()) as f64,
+                reason: "give one velocity and one angular velocity per particle",
+            });
+        }
+        self.particles.v.copy_from_slice(v);
+        self.particles.w.copy_from_slice(w);
+        self.fresh_velocities = true;
+        Ok(())
+    }
+
+    /// Rotates the whole assembly rigidly by the rotation `r` (`T ← R T`):
+    /// positions follow from `s`, and velocities, bond branches and the
+    /// carried shear strains are rotated, so no strain or stress arises.
+    pub fn rotate(&mut self, r: &Mat3) -> Result<(), CoreError> {
+        let orth = (r.transpose() * r - Mat3::identity()).abs().max();
+        if !(orth < 1e-12 && r.determinant() > 0.0) {
+            return Err(CoreError::InvalidParameter {
+                name: "rotation",
+                value: orth,
+                reason: "must be a proper rotation matrix (RᵀR = I, det R = 1)",
+            });
+        }
+        self.cell.rotate(r);
+        for x in self
+            .particles
+            .v
+            .iter_mut()
+            .chain(self.particles.w.iter_mut())
+        {
+            *x = r * *x;
+        }
+        for b in &mut self.bonds {
+            b.branch = r * b.branch;
+            b.shear = r * b.shear;
+        }
+        if let Some(p) = &mut self.pending {
+            p.virial = r * p.virial * r.transpose();
+            p.delta_f = r * p.delta_f * r.transpose();
+        }
+        Ok(())
+    }
+
+    /// One step under the global symmetric strain increment `delta`: bond
+    /// forces at the current configuration, gather + damping + leapfrog,
+    /// then the cell increment.
+    pub fn step(&mut self, delta: &Mat3) -> Result<StepReport, CoreError> {
+        check_symmetric(delta)?;
+        let h = self.cell.h();
+        let h_inv = h.try_inverse().ok_or_else(|| {
+            CoreError::InvalidCell("the cell became singular; prescribe smaller strains".into())
+        })?;
+        let dt = self.dt;
+        // ω at the half step n−½ moved the particles from n−1 to n, unless
+        // it was just set by the user.
+        let rot_dt = if self.fresh_velocities { 0.0 } else { dt };
+        self.fresh_velocities = false;
+        // 1. Bonds (kinematics, law, forces) in fixed chunks.
+        let law = &self.law;
+        let (s, w) = (&self.particles.s, &self.particles.w);
+        let partials: Vec<BondPartial> = self
+            .bonds
+            .par_chunks_mut(CHUNK)
+            .zip(self.states.par_chunks_mut(CHUNK))
+            .zip(self.scratch.bond_out.par_chunks_mut(CHUNK))
+            .map(|((b, st), o)| bond_chunk(law, &h, s, w, rot_dt, b, st, o))
+            .collect();
+        let mut bp = BondPartial::empty();
+        for p in &partials {
+            bp.merge(p);
+        }
+        if !bp.finite {
+            return Err(CoreError::Unstable {
+                step: self.steps,
+                reason: "a bond force is not finite".into(),
+            });
+        }
+        // 2. Particles: gather, damp, integrate.
+        let lambda = self.params.damping;
+        let (adj, out) = (&self.adjacency, &self.scratch.bond_out);
+        let pt = &mut self.particles;
+        let pp: Vec<ParticlePartial> =
+            pt.s.par_chunks_mut(CHUNK)
+                .zip(pt.v.par_chunks_mut(CHUNK))
+                .zip(pt.w.par_chunks_mut(CHUNK))
+                .zip(pt.mass.par_chunks(CHUNK))
+                .zip(pt.inertia.par_chunks(CHUNK))
+                .enumerate()
+                .map(|(c, ((((s, v), w), mass), inertia))| {
+                    let chunk = ParticleChunk {
+                        first: c * CHUNK,
+                        s,
+                        v,
+                        w,
+                        mass,
+                        inertia,
+                    };
+                    particle_chunk(chunk, adj, out, &h_inv, dt, lambda)
+                })
+                .collect();
+        let mut ps = ParticlePartial {
+            finite: true,
+            ..Default::default()
+        };
+        for p in &pp {
+            ps.merge(p);
+        }
+        if !ps.finite {
+            return Err(CoreError::Unstable {
+                step: self.steps,
+                reason: "a particle velocity is not finite".into(),
+            });
+        }
+        // 3. Energies of this configuration; trapezoidal external work of
+        // the previous cell increment.
+        let virial = matrix_from_voigt_sym(&bp.virial);
+        let volume = h.determinant();
+        let e = &mut self.energies;
+        if let Some(p) = &self.pending {
+            e.external_work += 0.5 * (p.virial + virial).component_mul(&p.delta_f).sum();
+        }
+        e.stored = bp.stored;
+        e.damage += bp.damage;
+        e.plastic += bp.plastic;
+        e.damping += ps.damping;
+        e.kinetic = ps.kinetic;
+        if self.steps == 0 {
+            e.initial = ps.kinetic + bp.stored;
+        }
+        let input = e.initial + e.external_work + e.stored;
+        if self.steps >= self.params.instability_grace_steps
+            && e.kinetic > self.params.instability_factor * input.max(0.0)
+            && e.kinetic > 0.0
+        {
+            return Err(CoreError::Unstable {
+                step: self.steps,
+                reason: format!(
+                    "kinetic energy {:.3e} J exceeds {}× the input and stored energy {:.3e} J",
+                    e.kinetic, self.params.instability_factor, input
+                ),
+            });
+        }
+        // A blow-up shows first as kinetic energy (checked above); only
+        // then refuse a cell that became too narrow for its bonds.
+        let width = crate::PeriodicCell::new(h)
+            .map(|c| c.min_width())
+            .unwrap_or(0.0);
+        if width <= 2.0 * bp.max_length {
+            return Err(CoreError::CellTooSmall {
+                width,
+                bond: bp.max_length,
+            });
+        }
+        // 4. Cell increment.
+        let strain = self.cell.strain();
+        let delta_f = self.cell.advance(delta)?;
+        self.pending = Some(Pending { virial, delta_f });
+        self.steps += 1;
+        let stress = virial / volume;
+        let n_bonds = self.bonds.len().max(1) as f64;
+        let n_part = self.particles.len().max(1) as f64;
+        let mean_f = bp.force_sum / n_bonds;
+        let mean_unb = ps.unbalanced_sum / n_part;
+        let unbalanced = if mean_f > 0.0 {
+            mean_unb / mean_f
+        } else if mean_unb == 0.0 {
+            0.0
+        } else {
+            f64::INFINITY
+        };
+        Ok(StepReport {
+            step: self.steps,
+            stress,
+            stress_voigt: stress_to_voigt(&stress),
+            strain,
+            strain_voigt: strain_to_voigt(&strain),
+            strain_after: self.cell.strain(),
+            energies: self.energies,
+            unbalanced,
+            counts: BondCounts {
+                intact: bp.intact,
+                damaged: bp.damaged,
+                broken: bp.broken,
+            },
+            dt,
+        })
+    }
+
+    /// `steps` steps, each with the global strain increment `delta` (a
+    /// strain *rate per step*, so the loading does not depend on `dt`).
+    /// Returns the last report.
+    pub fn apply_strain(&mut self, delta: &Mat3, steps: usize) -> Result<StepReport, CoreError> {
+        let mut last = None;
+        for _ in 0..steps {
+            last = Some(self.step(delta)?);
+        }
+        match last {
+            Some(r) => Ok(r),
+            None => self.step(&Mat3::zeros()),
+        }
+    }
+
+    /// Holds the cell and steps until the unbalanced-force ratio is below
+    /// `tol`; returns the report of the step that reached it and the steps
+    /// taken. Errors with [`CoreError::NotRelaxed`] after `max_steps`.
+    pub fn relax(&mut self, tol: f64, max_steps: usize) -> Result<(StepReport, usize), CoreError> {
+        let zero = Mat3::zeros();
+        let mut last = f64::INFINITY;
+        for k in 1..=max_steps {
+            let r = self.step(&zero)?;
+            last = r.unbalanced;
+            if r.unbalanced < tol {
+                return Ok((r, k));
+            }
+        }
+        Err(CoreError::NotRelaxed {
+            steps: max_steps,
+            unbalanced: last,
+            tolerance: tol,
+        })
+    }
+}

@@ -1,0 +1,72 @@
+//! Parameters of the DEM engine, with documented defaults.
+
+use crate::CoreError;
+use serde::{Deserialize, Serialize};
+
+/// Numerical parameters of the quasi-static DEM engine.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct DemParams {
+    /// Particle density ρ (kg/m³). Default 2500. Runs are quasi-static, so
+    /// density may be scaled: quasi-staticity is set by the number of steps
+    /// per unit strain, and `dt ∝ √ρ`.
+    pub density: f64,
+    /// Cundall local damping coefficient λ ∈ [0, 1). Default 0.8 (strong,
+    /// for quasi-static runs); 0 conserves energy.
+    pub damping: f64,
+    /// Time-step safety factor applied to the critical step `2/ω_max`.
+    /// Default 0.5.
+    pub safety: f64,
+    /// Kinetic energy above `instability_factor × (input + stored energy)`
+    /// after [`DemParams::instability_grace_steps`] steps is reported as an
+    /// instability. Default 100.
+    pub instability_factor: f64,
+    /// Steps before the kinetic-energy check starts. Default 2 (from rest,
+    /// `K/U ~ (ω dt)² ≤ 1` in the first steps, far below the factor).
+    pub instability_grace_steps: u64,
+}
+
+impl Default for DemParams {
+    fn default() -> Self {
+        Self {
+            density: 2500.0,
+            damping: 0.8,
+            safety: 0.5,
+            instability_factor: 100.0,
+            instability_grace_steps: 2,
+        }
+    }
+}
+
+impl DemParams {
+    /// Checks the admissible ranges; the error names the parameter.
+    pub fn validate(&self) -> Result<(), CoreError> {
+        let bad = |name, value, reason| {
+            Err(CoreError::InvalidParameter {
+                name,
+                value,
+                reason,
+            })
+        };
+        if !(self.density.is_finite() && self.density > 0.0) {
+            return bad("density", self.density, "ρ must be positive (kg/m³)");
+        }
+        if !(0.0..1.0).contains(&self.damping) {
+            return bad("damping", self.damping, "λ must be in [0, 1)");
+        }
+        if !(self.safety.is_finite() && self.safety > 0.0) {
+            return bad(
+                "safety",
+                self.safety,
+                "the time-step safety factor must be positive (≤ 1 for stability)",
+            );
+        }
+        if !(self.instability_factor.is_finite() && self.instability_factor > 1.0) {
+            return bad(
+                "instability_factor",
+                self.instability_factor,
+                "must be a finite number > 1",
+            );
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,59 @@
+//! Critical time step of the leapfrog scheme from the actual bond
+//! stiffnesses, masses and inertias.
+//!
+//! Leapfrog is stable for `dt < 2/ω_max`, with `ω_max²` the largest
+//! eigenvalue of `M^{-1/2} K M^{-1/2}`. Gershgorin's theorem bounds it by
+//! the largest mass-scaled row sum. For a bond with `k_N = E_b A/l0`,
+//! `k_T = G_b A/l0` and lever arm `a = l0/2`, the 3×3 blocks of its
+//! element stiffness have norms at most `k_N + k_T` (translation–
+//! translation, own and partner), `k_T a` (translation–rotation, own and
+//! partner) and `k_T a²` (rotation–rotation, own and partner). Summing a
+//! particle's rows over its bonds (equal-mass partners assumed in the
+//! scaling, exact for monodisperse packings, and taking the partner's
+//! mass for the cross terms otherwise):
+//!
+//! `ω_t² ≤ Σ 2 (k_N + k_T)/m + Σ 2 k_T a / √(m I)`,
+//! `ω_r² ≤ Σ 2 k_T a²/I + Σ 2 k_T a / √(m I)`,
+//!
+//! and `dt = safety · 2 / max √(ω²)`. Since every term scales as `1/ρ`,
+//! `dt ∝ √ρ`.
+
+use super::state::{BondData, Particles};
+
+/// The critical step `2/ω_max` (without safety factor) for moduli
+/// `(E_b, G_b)`. Infinite when there are no bonds.
+pub fn critical_time_step(
+    particles: &Particles,
+    bonds: &[BondData],
+    young: f64,
+    shear: f64,
+) -> f64 {
+    let n = particles.len();
+    let mut row_t = vec![0.0f64; n];
+    let mut row_r = vec![0.0f64; n];
+    let (m, inr) = (&particles.mass, &particles.inertia);
+    for b in bonds {
+        let (i, j) = (b.i as usize, b.j as usize);
+        let kn = young * b.area / b.l0;
+        let kt = shear * b.area / b.l0;
+        let a = 0.5 * b.l0;
+        for (p, q) in [(i, j), (j, i)] {
+            let own_tr = kt * a / (m[p] * inr[p]).sqrt();
+            let cross_tr = kt * a / (m[p] * inr[q]).sqrt();
+            let cross_rt = kt * a / (inr[p] * m[q]).sqrt();
+            row_t[p] += (kn + kt) / m[p] + (kn + kt) / (m[p] * m[q]).sqrt() + own_tr + cross_tr;
+            row_r[p] +=
+                kt * a * a / inr[p] + kt * a * a / (inr[p] * inr[q]).sqrt() + own_tr + cross_rt;
+        }
+    }
+    let w2 = row_t
+        .iter()
+        .chain(row_r.iter())
+        .cloned()
+        .fold(0.0f64, f64::max);
+    if w2 > 0.0 {
+        2.0 / w2.sqrt()
+    } else {
+        f64::INFINITY
+    }
+}

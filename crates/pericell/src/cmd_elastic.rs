@@ -1,0 +1,369 @@
+//! `pericell elastic`: macroscopic elastic stiffness of a bonded packing by
+//! the static periodic solver, the affine bound and the isotropic closed
+//! form (paper §3.1, §4.1, Figs. 6–7), and the inverse (E, ν → E_b, G_b).
+
+use anyhow::Context;
+use pericell_core::BondNetwork;
+use pericell_io::{read_spherepack, Figure, LinePlot, Panel, Series, SeriesStyle, TableWriter};
+use pericell_static::{
+    affine_stiffness, calibrate, constants::anisotropy, constants::nearest_isotropic,
+    isotropic_estimate, CalibrationOptions, IsotropicConstants, SolverKind, SolverOptions,
+    StaticSolver, Voigt6,
+};
+use serde::Serialize;
+use std::path::PathBuf;
+use std::time::Instant;
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// Static linear periodic solver (sparse factorization or CG).
+    Static,
+    /// Affine (kinematic, upper-bound) tensor of the bond list.
+    Affine,
+    /// Closed form for an isotropic bond distribution.
+    Isotropic,
+    /// All three.
+    All,
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Solver {
+    /// Direct below the size where factorization stops paying, else CG.
+    Auto,
+    /// Sparse Cholesky factorization.
+    Direct,
+    /// Preconditioned conjugate gradients.
+    Iterative,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct ElasticArgs {
+    /// Packing file (YADE SpherePack text).
+    packing: PathBuf,
+    /// Interaction ratio(s) I_r, comma-separated for a sweep.
+    #[arg(long, value_delimiter = ',', required = true)]
+    interaction_ratio: Vec<f64>,
+    /// Shear ratio(s) α = G_b/E_b, comma-separated for a sweep.
+    #[arg(long, value_delimiter = ',', default_value = "0.2")]
+    shear_ratio: Vec<f64>,
+    /// Bond normal modulus E_b (Pa); results scale linearly with it.
+    #[arg(long, default_value_t = 1e9)]
+    young_bond: f64,
+    /// Which estimates to compute.
+    #[arg(long, value_enum, default_value_t = Method::All)]
+    method: Method,
+    /// Linear solver of the static method.
+    #[arg(long, value_enum, default_value_t = Solver::Auto)]
+    solver: Solver,
+    /// Target Young's modulus E (Pa): find E_b and G_b (needs --target-nu).
+    #[arg(long = "target-E", requires = "target_nu")]
+    target_e: Option<f64>,
+    /// Target Poisson's ratio ν (needs --target-E).
+    #[arg(long = "target-nu", requires = "target_e")]
+    target_nu: Option<f64>,
+    /// Plot E/E_b and ν against G_b/E_b (Figs. 6–7), PNG or SVG; the table
+    /// goes to the same path with extension .csv.
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    /// Print one JSON object on stdout instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+/// One method's result.
+#[derive(Serialize, Clone)]
+struct Estimate {
+    stiffness: Voigt6,
+    #[serde(rename = "E")]
+    e: f64,
+    nu: f64,
+    #[serde(rename = "E_over_Eb")]
+    e_over_eb: f64,
+    anisotropy: f64,
+}
+
+impl Estimate {
+    fn of(c: Voigt6, e_b: f64) -> Self {
+        let iso = nearest_isotropic(&c);
+        Self {
+            stiffness: c,
+            e: iso.young,
+            nu: iso.poisson,
+            e_over_eb: iso.young / e_b,
+            anisotropy: anisotropy(&c),
+        }
+    }
+}
+
+#[derive(Serialize)]
+struct Row {
+    interaction_ratio: f64,
+    shear_ratio: f64,
+    young_bond: f64,
+    bonds: usize,
+    particles: usize,
+    removed_particles: usize,
+    #[serde(skip_serializing_if = "Option::is_none", rename = "static")]
+    static_: Option<Estimate>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    affine: Option<Estimate>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    isotropic: Option<Estimate>,
+    seconds: f64,
+}
+
+fn options(s: Solver) -> SolverOptions {
+    SolverOptions {
+        kind: match s {
+            Solver::Auto => SolverKind::Auto,
+            Solver::Direct => SolverKind::Direct,
+            Solver::Iterative => SolverKind::Iterative,
+        },
+        ..SolverOptions::default()
+    }
+}
+
+pub fn run(args: ElasticArgs) -> anyhow::Result<()> {
+    let packing = read_spherepack(&args.packing)?;
+    anyhow::ensure!(
+        args.young_bond.is_finite() && args.young_bond > 0.0,
+        "--young-bond must be positive (Pa), got {}",
+        args.young_bond
+    );
+    for &a in &args.shear_ratio {
+        anyhow::ensure!(
+            a.is_finite() && a >= 0.0,
+            "--shear-ratio values must be ≥ 0, got {a}"
+        );
+    }
+    if let (Some(e), Some(nu)) = (args.target_e, args.target_nu) {
+        return run_inverse(&args, &packing, e, nu);
+    }
+    let want = |m: Method| args.method == m || args.method == Method::All;
+    let e_b = args.young_bond;
+    let mut rows = Vec::new();
+    for &ir in &args.interaction_ratio {
+        let net = BondNetwork::build(&packing, ir)?;
+        let c = net.bond_volume_fraction(packing.cell().volume());
+        let solver = if want(Method::Static) {
+            Some(
+                StaticSolver::with_options(&packing, &net, options(args.solver))
+                    .with_context(|| format!("static solver at I_r = {ir}"))?,
+            )
+        } else {
+            None
+        };
+        for &alpha in &args.shear_ratio {
+            let t = Instant::now();
+            let g_b = alpha * e_b;
+            let static_ = match &solver {
+                Some(s) => Some(Estimate::of(s.stiffness(e_b, g_b)?.voigt, e_b)),
+                None => None,
+            };
+            let removed = match &solver {
+                Some(s) if alpha > 0.0 => s.removed_particles().len(),
+                Some(s) => s.removed_particles_central()?.len(),
+                None => 0,
+            };
+            let affine = if want(Method::Affine) {
+                Some(Estimate::of(
+                    affine_stiffness(&packing, &net, e_b, g_b)?,
+                    e_b,
+                ))
+            } else {
+                None
+            };
+            let isotropic = if want(Method::Isotropic) {
+                let est = isotropic_estimate(c, e_b, g_b)?;
+                let iso = IsotropicConstants::from_young_poisson(est.young, est.poisson);
+                Some(Estimate {
+                    stiffness: iso.stiffness(),
+                    e: est.young,
+                    nu: est.poisson,
+                    e_over_eb: est.young / e_b,
+                    anisotropy: 0.0,
+                })
+            } else {
+                None
+            };
+            rows.push(Row {
+                interaction_ratio: ir,
+                shear_ratio: alpha,
+                young_bond: e_b,
+                bonds: net.bonds.len(),
+                particles: packing.len(),
+                removed_particles: removed,
+                static_,
+                affine,
+                isotropic,
+                seconds: t.elapsed().as_secs_f64(),
+            });
+        }
+    }
+    if let Some(plot) = &args.plot {
+        write_table_and_plot(&rows, plot)?;
+    }
+    let single = rows.len() == 1;
+    if args.json {
+        let text = if single {
+            serde_json::to_string_pretty(&rows[0])?
+        } else {
+            serde_json::to_string_pretty(&serde_json::json!({ "rows": rows }))?
+        };
+        println!("{text}");
+        return Ok(());
+    }
+    println!(
+        "{:>6} {:>6} {:>10} | {:>9} {:>7} {:>7} | {:>9} {:>7} | {:>9} {:>7}",
+        "I_r", "α", "bonds", "E/Eb st", "ν st", "aniso", "E/Eb aff", "ν aff", "E/Eb iso", "ν iso"
+    );
+    let f = |e: &Option<Estimate>| e.as_ref().map(|e| (e.e_over_eb, e.nu, e.anisotropy));
+    for r in &rows {
+        let s = f(&r.static_).unwrap_or((f64::NAN, f64::NAN, f64::NAN));
+        let a = f(&r.affine).unwrap_or((f64::NAN, f64::NAN, f64::NAN));
+        let i = f(&r.isotropic).unwrap_or((f64::NAN, f64::NAN, f64::NAN));
+        println!(
+            "{:>6} {:>6} {:>10} | {:>9.4} {:>7.4} {:>7.4} | {:>9.4} {:>7.4} | {:>9.4} {:>7.4}",
+            r.interaction_ratio, r.shear_ratio, r.bonds, s.0, s.1, s.2, a.0, a.1, i.0, i.1
+        );
+        if r.removed_particles > 0 {
+            println!(
+                "       ({} mechanism particles removed from the static system)",
+                r.removed_particles
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Selects one method's estimate from a row.
+type Pick = fn(&Row) -> &Option<Estimate>;
+
+fn write_table_and_plot(rows: &[Row], plot: &std::path::Path) -> anyhow::Result<()> {
+    let csv = plot.with_extension("csv");
+    let mut t = TableWriter::create(
+        &csv,
+        &[
+            "interaction_ratio",
+            "shear_ratio",
+            "method",
+            "E_over_Eb",
+            "nu",
+            "anisotropy",
+        ],
+    )?;
+    let mut e_plot = LinePlot::new("E/E_b against G_b/E_b (Fig. 6)", "G_b/E_b", "E/E_b");
+    let mut nu_plot = LinePlot::new("ν against G_b/E_b (Fig. 7)", "G_b/E_b", "ν");
+    let mut irs: Vec<f64> = rows.iter().map(|r| r.interaction_ratio).collect();
+    irs.dedup();
+    for ir in irs {
+        let of = |pick: Pick| -> Vec<(f64, f64, f64)> {
+            rows.iter()
+                .filter(|r| r.interaction_ratio == ir)
+                .filter_map(|r| pick(r).as_ref().map(|e| (r.shear_ratio, e.e_over_eb, e.nu)))
+                .collect()
+        };
+        let methods: [(&str, Pick, SeriesStyle); 3] = [
+            ("static", |r| &r.static_, SeriesStyle::LineAndPoints),
+            ("affine", |r| &r.affine, SeriesStyle::Points),
+            ("isotropic", |r| &r.isotropic, SeriesStyle::Dashed),
+        ];
+        for (name, pick, style) in methods {
+            let pts = of(pick);
+            if pts.is_empty() {
+                continue;
+            }
+            for p in &pts {
+                t.write_record(&[
+                    ir.to_string(),
+                    p.0.to_string(),
+                    name.to_string(),
+                    p.1.to_string(),
+                    p.2.to_string(),
+                    String::new(),
+                ])?;
+            }
+            let label = format!("{name}, I_r = {ir}");
+            e_plot = e_plot.with_series(Series::new(
+                label.clone(),
+                pts.iter().map(|p| (p.0, p.1)).collect(),
+                style,
+            ));
+            nu_plot = nu_plot.with_series(Series::new(
+                label,
+                pts.iter().map(|p| (p.0, p.2)).collect(),
+                style,
+            ));
+        }
+    }
+    let mut fig = Figure::grid(1, 2, vec![Panel::from(e_plot), Panel::from(nu_plot)]);
+    fig.size = (1500, 600);
+    fig.save(plot)?;
+    Ok(())
+}
+
+#[derive(Serialize)]
+struct InverseOut {
+    young_bond: f64,
+    shear_bond: f64,
+    shear_ratio: f64,
+    #[serde(rename = "achieved_E")]
+    achieved_e: f64,
+    achieved_nu: f64,
+    #[serde(rename = "target_E")]
+    target_e: f64,
+    target_nu: f64,
+    nu_range: [f64; 2],
+    interaction_ratio: f64,
+    iterations: usize,
+    seconds: f64,
+}
+
+fn run_inverse(
+    args: &ElasticArgs,
+    packing: &pericell_core::Packing,
+    e: f64,
+    nu: f64,
+) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        args.interaction_ratio.len() == 1,
+        "the inverse takes one --interaction-ratio"
+    );
+    let t = Instant::now();
+    let ir = args.interaction_ratio[0];
+    let net = BondNetwork::build(packing, ir)?;
+    let solver = StaticSolver::with_options(packing, &net, options(args.solver))?;
+    let cal = calibrate(&solver, e, nu, &CalibrationOptions::default())?;
+    let out = InverseOut {
+        young_bond: cal.young_bond,
+        shear_bond: cal.shear_bond,
+        shear_ratio: cal.shear_ratio,
+        achieved_e: cal.achieved_e,
+        achieved_nu: cal.achieved_nu,
+        target_e: e,
+        target_nu: nu,
+        nu_range: cal.nu_range,
+        interaction_ratio: ir,
+        iterations: cal.iterations,
+        seconds: t.elapsed().as_secs_f64(),
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        println!("E_b        {:.6e} Pa", out.young_bond);
+        println!(
+            "G_b        {:.6e} Pa  (α = {:.5})",
+            out.shear_bond, out.shear_ratio
+        );
+        println!(
+            "achieved   E = {:.6e} Pa, ν = {:.5}",
+            out.achieved_e, out.achieved_nu
+        );
+        println!(
+            "ν range    [{:.4}, {:.4}] at I_r = {ir} (α from 1 down to 0)",
+            out.nu_range[0], out.nu_range[1]
+        );
+        println!("solves     {}   time {:.2} s", out.iterations, out.seconds);
+    }
+    Ok(())
+}

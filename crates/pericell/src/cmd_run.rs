@@ -1,0 +1,76 @@
+//! `pericell run`: one loading path on a bonded periodic cell from a TOML
+//! config (paper §3.2, §4.2).
+
+use crate::progress;
+use pericell_studies::{config::RunConfig, run::run_simulation};
+use std::path::PathBuf;
+
+#[derive(clap::Args, Debug)]
+pub struct RunArgs {
+    /// Config file (TOML; see README "Run configuration").
+    config: PathBuf,
+    /// Output folder (series.csv, summary.json, stress-strain.png/.svg, VTK files).
+    #[arg(long)]
+    out: PathBuf,
+    /// Print the summary as one JSON object on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(args: RunArgs) -> anyhow::Result<()> {
+    let cfg = RunConfig::load(&args.config)?;
+    let pb = progress::spinner("run");
+    let summary = run_simulation(&cfg, &args.out, &mut |p| {
+        pb.set_message(format!(
+            "step {} ε={:.3e} σ={:.3} MPa peak {:.3} MPa ({:.0}%)",
+            p.step,
+            p.strain,
+            p.stress / 1e6,
+            p.peak / 1e6,
+            100.0 * p.fraction
+        ))
+    })?;
+    pb.finish_and_clear();
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+        return Ok(());
+    }
+    let opt = |v: Option<f64>| v.map_or("—".to_string(), |v| format!("{v:.4e}"));
+    println!(
+        "path            {:?} at {}°",
+        summary.preset, summary.orientation
+    );
+    println!(
+        "cell            {} particles, {} bonds",
+        summary.particles, summary.bonds
+    );
+    println!(
+        "peak            {:.4} MPa at strain {:.4e}",
+        summary.peak_stress / 1e6,
+        summary.peak_strain
+    );
+    println!(
+        "post-peak       50 % at {}, 20 % at {}",
+        opt(summary.strain_at_50_post_peak),
+        opt(summary.strain_at_20_post_peak)
+    );
+    println!("initial modulus {:.4} GPa", summary.initial_modulus / 1e9);
+    println!(
+        "dissipated      {:.4e} J/m³ (damage + slip), damping {:.4e} J/m³",
+        summary.dissipated_energy_density, summary.damping_energy_density
+    );
+    println!(
+        "energy balance  {:.2e} of external work",
+        summary.energy_balance_error
+    );
+    println!(
+        "lateral stress  {:.2e} (pre-peak), {:.2e} (post-peak) of the peak",
+        summary.max_lateral_before_peak, summary.max_lateral_after_peak
+    );
+    println!(
+        "steps           {} (dt {:.3e} s), stopped: {:?}, {:.1} s",
+        summary.steps, summary.dt, summary.stop, summary.seconds
+    );
+    println!("output          {}", args.out.display());
+    Ok(())
+}
