@@ -357,13 +357,6 @@ pub fn run_simulation(
         let post_peak = drive_stress < 0.98 * peak && peak > 0.0;
         if !post_peak {
             lateral_before = lateral_before.max(lateral);
-            if initial_modulus == 0.0
-                && drive_stress > 0.1 * peak
-                && drive_strain > 0.0
-                && drive_stress < peak
-            {
-                initial_modulus = drive_stress / drive_strain;
-            }
         } else {
             lateral_after = lateral_after.max(lateral);
             if at50.is_none() && drive_stress <= 0.5 * peak {
