@@ -127,8 +127,9 @@ fn main() {
                 info.method,
                 info.dofs,
                 info.matrix_entries,
-                info.factor_entries.map_or("-".into(), |v| v.to_string()),
-                info.factor_entries.map_or(0.0, |v| v as f64 * 8.0 / 1e9),
+                info.factor_entries
+                    .map_or("-".into(), |v| format!("{v:.3e}")),
+                info.factor_entries.map_or(0.0, |v| v * 8.0 / 1e9),
                 info.factor_flops.unwrap_or(0.0),
             );
             println!(

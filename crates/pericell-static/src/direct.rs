@@ -4,6 +4,8 @@
 //! vertex per particle instead of per DOF, 36× smaller than the scalar
 //! pattern), by approximate minimum degree, and expanded to the DOFs so that
 //! each particle's DOFs stay together (they form natural supernodes). The
+//! symbolic factor of the node graph predicts the size and work of the
+//! scalar one ([`Prediction`]) before committing to it. The
 //! symbolic factorization depends only on this pattern, so it is computed
 //! once per [`Layout`] and reused for every pair of bond moduli; each call
 //! then costs one numeric factorization and one multi-column solve.
@@ -34,6 +36,55 @@ use faer::{
 /// Pivots below this fraction of their diagonal entry mark a mechanism.
 pub const PIVOT_TOLERANCE: f64 = 1e-11;
 
+/// The ordering of one layout and the predicted cost of its factor.
+#[derive(Debug, Clone)]
+pub(crate) struct Prediction {
+    /// Node ordering: position `k` holds node `fwd[k]`.
+    fwd: Vec<usize>,
+    /// Predicted entries of the scalar Cholesky factor.
+    pub factor_entries: f64,
+    /// Predicted multiply-adds of one numeric factorization.
+    pub flops: f64,
+}
+
+impl Prediction {
+    /// Order the node graph (AMD) and analyse its symbolic factor, which
+    /// is the scalar one with every entry a `b×b` block: the scalar factor
+    /// has about `b²` times its entries and `b³` times its work. This costs
+    /// a fraction of the scalar analysis, so the choice between direct and
+    /// iterative solvers is cheap even when the factor would be huge.
+    pub fn new(layout: &Layout) -> Result<Self, StaticError> {
+        let n = layout.nodes();
+        let b = layout.b as f64;
+        let graph =
+            SymbolicSparseColMatRef::new_checked(n, n, &layout.bcol_ptr, None, &layout.brow);
+        let mut fwd = vec![0usize; n];
+        let mut inv = vec![0usize; n];
+        let mut mem = MemBuffer::try_new(amd::order_scratch::<usize>(n, layout.brow.len()))
+            .map_err(|_| StaticError::Factorization("out of memory for the ordering".into()))?;
+        amd::order(
+            &mut fwd,
+            &mut inv,
+            graph,
+            amd::Control::default(),
+            MemStack::new(&mut mem),
+        )
+        .map_err(|e| StaticError::Factorization(format!("ordering: {e:?}")))?;
+        let node_symbolic = factorize_symbolic_cholesky(
+            graph,
+            Side::Lower,
+            SymmetricOrdering::Custom(PermRef::new_checked(&fwd, &inv, n)),
+            CholeskySymbolicParams::default(),
+        )
+        .map_err(|e| StaticError::Factorization(format!("symbolic analysis: {e:?}")))?;
+        Ok(Self {
+            factor_entries: b * b * node_symbolic.len_val() as f64,
+            flops: b * b * b * estimate_flops(&node_symbolic),
+            fwd,
+        })
+    }
+}
+
 /// The symbolic Cholesky factorization of one layout.
 #[derive(Debug)]
 pub(crate) struct DirectSymbolic {
@@ -50,30 +101,17 @@ pub(crate) struct DirectFactor {
 }
 
 impl DirectSymbolic {
-    /// Order (AMD on the node graph) and analyse the pattern.
-    pub fn new(layout: &Layout) -> Result<Self, StaticError> {
+    /// Analyse the scalar pattern with the node ordering of `prediction`,
+    /// expanded to the DOFs so that each particle's DOFs stay together.
+    pub fn new(layout: &Layout, prediction: &Prediction) -> Result<Self, StaticError> {
         let n = layout.nodes();
         let b = layout.b;
-        let graph =
-            SymbolicSparseColMatRef::new_checked(n, n, &layout.bcol_ptr, None, &layout.brow);
-        let mut bfwd = vec![0usize; n];
-        let mut binv = vec![0usize; n];
-        let mut mem = MemBuffer::try_new(amd::order_scratch::<usize>(n, layout.brow.len()))
-            .map_err(|_| StaticError::Factorization("out of memory for the ordering".into()))?;
-        amd::order(
-            &mut bfwd,
-            &mut binv,
-            graph,
-            amd::Control::default(),
-            MemStack::new(&mut mem),
-        )
-        .map_err(|e| StaticError::Factorization(format!("ordering: {e:?}")))?;
         let ndof = n * b;
         let mut fwd = vec![0usize; ndof];
         let mut inv = vec![0usize; ndof];
         for k in 0..n {
             for s in 0..b {
-                fwd[k * b + s] = bfwd[k] * b + s;
+                fwd[k * b + s] = prediction.fwd[k] * b + s;
             }
         }
         for (k, &f) in fwd.iter().enumerate() {

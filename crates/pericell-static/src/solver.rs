@@ -54,7 +54,7 @@ use crate::{
     analytical::check_moduli,
     assembly::{affine_columns, vec6, Assembled, Layout, NO_NODE},
     constants::{from_matrix, invert, ElasticSummary, Voigt6},
-    direct::DirectSymbolic,
+    direct::{DirectSymbolic, Prediction},
     iterative::{BlockRows, NRHS},
     kinematics::BondGeometry,
     mechanisms::{find_mechanisms, Dofs},
@@ -133,9 +133,11 @@ pub struct SystemInfo {
     pub matrix_entries: usize,
     /// Method used (`Direct` or `Iterative`).
     pub method: SolverKind,
-    /// Entries of the Cholesky factor, when analysed.
-    pub factor_entries: Option<usize>,
-    /// Multiply-adds of one factorization, when analysed.
+    /// Entries of the Cholesky factor: exact when the direct solver is
+    /// used, predicted from the node graph when `Auto` chose conjugate
+    /// gradients, `None` for `SolverKind::Iterative`.
+    pub factor_entries: Option<f64>,
+    /// Multiply-adds of one factorization (same provenance).
     pub factor_flops: Option<f64>,
 }
 
@@ -492,14 +494,19 @@ impl System {
         let backend = match options.kind {
             SolverKind::Iterative => Backend::Iterative(BlockRows::new(&layout, positions, h_inv)),
             kind => {
-                let sym = DirectSymbolic::new(&layout)?;
-                info.factor_entries = Some(sym.factor_len());
-                info.factor_flops = Some(sym.flops);
-                let too_big = sym.factor_len().saturating_mul(8) > options.direct_max_factor_bytes
-                    || sym.flops > options.direct_max_flops_per_entry * layout.row_idx.len() as f64;
+                let prediction = Prediction::new(&layout)?;
+                info.factor_entries = Some(prediction.factor_entries);
+                info.factor_flops = Some(prediction.flops);
+                let too_big = prediction.factor_entries * 8.0
+                    > options.direct_max_factor_bytes as f64
+                    || prediction.flops
+                        > options.direct_max_flops_per_entry * layout.row_idx.len() as f64;
                 if kind == SolverKind::Auto && too_big {
                     Backend::Iterative(BlockRows::new(&layout, positions, h_inv))
                 } else {
+                    let sym = DirectSymbolic::new(&layout, &prediction)?;
+                    info.factor_entries = Some(sym.factor_len() as f64);
+                    info.factor_flops = Some(sym.flops);
                     Backend::Direct(sym)
                 }
             }

@@ -142,7 +142,7 @@ pub struct LoadingConfig {
     /// Final value of the driving strain (its sign follows the preset). Default 2e-3.
     #[serde(default = "d_final")]
     pub final_strain: f64,
-    /// Steps per unit driving strain (sets quasi-staticity). Default 2e6.
+    /// Steps per unit driving strain (sets quasi-staticity). Default 2e7.
     #[serde(default = "d_rate")]
     pub steps_per_unit_strain: f64,
     /// Stop after the peak once the driving stress is below this fraction of
@@ -228,7 +228,7 @@ fn d_final() -> f64 {
     2e-3
 }
 fn d_rate() -> f64 {
-    2e6
+    2e7
 }
 fn d_stop() -> f64 {
     0.2

@@ -3,7 +3,10 @@
 //! form (paper §3.1, §4.1, Figs. 6–7), and the inverse (E, ν → E_b, G_b).
 
 use anyhow::Context;
-use pericell_core::BondNetwork;
+use pericell_core::{
+    dem::elastic::{dynamic_stiffness, StiffnessParams},
+    BondNetwork,
+};
 use pericell_io::{read_spherepack, Figure, LinePlot, Panel, Series, SeriesStyle, TableWriter};
 use pericell_static::{
     affine_stiffness, calibrate, constants::anisotropy, constants::nearest_isotropic,
@@ -22,7 +25,9 @@ pub enum Method {
     Affine,
     /// Closed form for an isotropic bond distribution.
     Isotropic,
-    /// All three.
+    /// Quasi-static DEM: each column from a small strain and relaxation.
+    Dynamic,
+    /// Static, affine and isotropic (the fast three).
     All,
 }
 
@@ -49,9 +54,10 @@ pub struct ElasticArgs {
     /// Bond normal modulus E_b (Pa); results scale linearly with it.
     #[arg(long, default_value_t = 1e9)]
     young_bond: f64,
-    /// Which estimates to compute.
-    #[arg(long, value_enum, default_value_t = Method::All)]
-    method: Method,
+    /// Which estimates to compute (comma-separated; `all` = static, affine,
+    /// isotropic; `dynamic` runs the DEM engine and takes longer).
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "all")]
+    method: Vec<Method>,
     /// Linear solver of the static method.
     #[arg(long, value_enum, default_value_t = Solver::Auto)]
     solver: Solver,
@@ -109,6 +115,8 @@ struct Row {
     affine: Option<Estimate>,
     #[serde(skip_serializing_if = "Option::is_none")]
     isotropic: Option<Estimate>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    dynamic: Option<Estimate>,
     seconds: f64,
 }
 
@@ -139,7 +147,9 @@ pub fn run(args: ElasticArgs) -> anyhow::Result<()> {
     if let (Some(e), Some(nu)) = (args.target_e, args.target_nu) {
         return run_inverse(&args, &packing, e, nu);
     }
-    let want = |m: Method| args.method == m || args.method == Method::All;
+    let want = |m: Method| {
+        args.method.contains(&m) || (m != Method::Dynamic && args.method.contains(&Method::All))
+    };
     let e_b = args.young_bond;
     let mut rows = Vec::new();
     for &ir in &args.interaction_ratio {
@@ -186,6 +196,13 @@ pub fn run(args: ElasticArgs) -> anyhow::Result<()> {
             } else {
                 None
             };
+            let dynamic = if want(Method::Dynamic) {
+                let c = dynamic_stiffness(&packing, &net, e_b, g_b, &StiffnessParams::default())
+                    .with_context(|| format!("dynamic stiffness at I_r = {ir}, α = {alpha}"))?;
+                Some(Estimate::of(c, e_b))
+            } else {
+                None
+            };
             rows.push(Row {
                 interaction_ratio: ir,
                 shear_ratio: alpha,
@@ -196,6 +213,7 @@ pub fn run(args: ElasticArgs) -> anyhow::Result<()> {
                 static_,
                 affine,
                 isotropic,
+                dynamic,
                 seconds: t.elapsed().as_secs_f64(),
             });
         }
@@ -214,17 +232,29 @@ pub fn run(args: ElasticArgs) -> anyhow::Result<()> {
         return Ok(());
     }
     println!(
-        "{:>6} {:>6} {:>10} | {:>9} {:>7} {:>7} | {:>9} {:>7} | {:>9} {:>7}",
-        "I_r", "α", "bonds", "E/Eb st", "ν st", "aniso", "E/Eb aff", "ν aff", "E/Eb iso", "ν iso"
+        "{:>6} {:>6} {:>10} | {:>9} {:>7} {:>7} | {:>9} {:>7} | {:>9} {:>7} | {:>9} {:>7}",
+        "I_r",
+        "α",
+        "bonds",
+        "E/Eb st",
+        "ν st",
+        "aniso",
+        "E/Eb aff",
+        "ν aff",
+        "E/Eb iso",
+        "ν iso",
+        "E/Eb dyn",
+        "ν dyn"
     );
     let f = |e: &Option<Estimate>| e.as_ref().map(|e| (e.e_over_eb, e.nu, e.anisotropy));
     for r in &rows {
         let s = f(&r.static_).unwrap_or((f64::NAN, f64::NAN, f64::NAN));
         let a = f(&r.affine).unwrap_or((f64::NAN, f64::NAN, f64::NAN));
         let i = f(&r.isotropic).unwrap_or((f64::NAN, f64::NAN, f64::NAN));
+        let d = f(&r.dynamic).unwrap_or((f64::NAN, f64::NAN, f64::NAN));
         println!(
-            "{:>6} {:>6} {:>10} | {:>9.4} {:>7.4} {:>7.4} | {:>9.4} {:>7.4} | {:>9.4} {:>7.4}",
-            r.interaction_ratio, r.shear_ratio, r.bonds, s.0, s.1, s.2, a.0, a.1, i.0, i.1
+            "{:>6} {:>6} {:>10} | {:>9.4} {:>7.4} {:>7.4} | {:>9.4} {:>7.4} | {:>9.4} {:>7.4} | {:>9.4} {:>7.4}",
+            r.interaction_ratio, r.shear_ratio, r.bonds, s.0, s.1, s.2, a.0, a.1, i.0, i.1, d.0, d.1
         );
         if r.removed_particles > 0 {
             println!(
@@ -263,10 +293,11 @@ fn write_table_and_plot(rows: &[Row], plot: &std::path::Path) -> anyhow::Result<
                 .filter_map(|r| pick(r).as_ref().map(|e| (r.shear_ratio, e.e_over_eb, e.nu)))
                 .collect()
         };
-        let methods: [(&str, Pick, SeriesStyle); 3] = [
+        let methods: [(&str, Pick, SeriesStyle); 4] = [
             ("static", |r| &r.static_, SeriesStyle::LineAndPoints),
             ("affine", |r| &r.affine, SeriesStyle::Points),
             ("isotropic", |r| &r.isotropic, SeriesStyle::Dashed),
+            ("dynamic", |r| &r.dynamic, SeriesStyle::Points),
         ];
         for (name, pick, style) in methods {
             let pts = of(pick);

@@ -3,6 +3,7 @@
 //! the thread pool, and prints a one-line error; each command lives in its
 //! own module.
 
+mod cmd_bench;
 mod cmd_elastic;
 mod cmd_inspect;
 mod cmd_pack;
@@ -32,6 +33,8 @@ enum Command {
     Elastic(cmd_elastic::ElasticArgs),
     /// Load a bonded periodic cell along a path from a TOML config.
     Run(cmd_run::RunArgs),
+    /// Throughput and memory of the DEM engine on generated cells.
+    Bench(cmd_bench::BenchArgs),
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -47,6 +50,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Inspect(a) => cmd_inspect::run(a),
         Command::Elastic(a) => cmd_elastic::run(a),
         Command::Run(a) => cmd_run::run(a),
+        Command::Bench(a) => cmd_bench::run(a),
     }
 }
 

@@ -1,0 +1,65 @@
+//! `pericell bench`: DEM engine throughput and memory figures.
+
+use crate::progress;
+use pericell_studies::bench::bench;
+
+#[derive(clap::Args, Debug)]
+pub struct BenchArgs {
+    /// Cell sizes (spheres), comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "10000,100000")]
+    particles: Vec<usize>,
+    /// Steps timed per case.
+    #[arg(long, default_value_t = 500)]
+    steps: usize,
+    /// Print one JSON object on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(args: BenchArgs) -> anyhow::Result<()> {
+    anyhow::ensure!(args.steps > 0, "--steps must be positive");
+    let pb = progress::spinner("bench");
+    let mut all = Vec::new();
+    for &n in &args.particles {
+        all.extend(bench(n, args.steps, &mut |m| {
+            pb.set_message(m.to_string())
+        })?);
+    }
+    pb.finish_and_clear();
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::json!({ "cases": all }))?
+        );
+        return Ok(());
+    }
+    println!(
+        "{:>9} {:>9} {:>6} {:>7} {:>10} {:>9} {:>12} {:>12} {:>10} {:>8}",
+        "particles",
+        "bonds",
+        "steps",
+        "threads",
+        "controller",
+        "seconds",
+        "updates/s",
+        "per core",
+        "peak MiB",
+        "B/bond"
+    );
+    for c in &all {
+        println!(
+            "{:>9} {:>9} {:>6} {:>7} {:>10} {:>9.3} {:>12.3e} {:>12.3e} {:>10.1} {:>8.0}",
+            c.particles,
+            c.bonds,
+            c.steps,
+            c.threads,
+            c.controller,
+            c.seconds,
+            c.bond_updates_per_second,
+            c.bond_updates_per_second_per_core,
+            c.peak_memory_bytes as f64 / 1048576.0,
+            c.bytes_per_bond
+        );
+    }
+    Ok(())
+}
