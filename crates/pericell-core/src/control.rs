@@ -72,27 +72,29 @@ impl Ramp {
         }
     }
 
-    /// `value = slope · t`.
+    /// `value = slope · t` for `0 ≤ t ≤ 1` (progress of presets stays below 1).
     pub fn linear(slope: f64) -> Self {
         Self {
             knots: vec![(0.0, 0.0), (1.0, slope)],
         }
     }
 
-    /// Value at `t` (extrapolated linearly past the last knot when there are
-    /// two or more, so a linear ramp keeps growing).
+    /// Value at `t`: linear between knots, constant outside them.
     pub fn at(&self, t: f64) -> f64 {
         let k = &self.knots;
         match k.len() {
             0 => 0.0,
             1 => k[0].1,
             n => {
+                if t <= k[0].0 {
+                    return k[0].1;
+                }
+                if t >= k[n - 1].0 {
+                    return k[n - 1].1;
+                }
                 let seg = (1..n).find(|&i| t <= k[i].0).unwrap_or(n - 1);
                 let (t0, v0) = k[seg - 1];
                 let (t1, v1) = k[seg];
-                if t <= t0 && seg == 1 {
-                    return v0;
-                }
                 v0 + (v1 - v0) * (t - t0) / (t1 - t0)
             }
         }
@@ -262,7 +264,8 @@ pub struct ControlParams {
     /// Steps per secant update of the stiffness. Default 25.
     pub window: usize,
     /// Cap on a stress-controlled strain increment, as a multiple of the
-    /// largest strain-controlled increment of the same step. Default 5.
+    /// largest strain-controlled increment of the same step. Default 50
+    /// (after a peak the lateral strains must follow a fast elastic unloading).
     pub cap_ratio: f64,
 }
 
@@ -562,7 +565,8 @@ mod tests {
         assert_eq!(r.at(0.5), 1.0);
         assert_eq!(r.at(1.5), 2.0);
         assert_eq!(r.at(-1.0), 0.0);
-        assert_eq!(Ramp::linear(3.0).at(2.0), 6.0);
+        assert_eq!(Ramp::linear(3.0).at(0.5), 1.5);
+        assert_eq!(Ramp::linear(3.0).at(2.0), 3.0);
         assert_eq!(Ramp::constant(4.0).at(9.0), 4.0);
     }
 }

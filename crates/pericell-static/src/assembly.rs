@@ -24,6 +24,7 @@ use crate::{
     mechanisms::{Dofs, Survivors},
 };
 use nalgebra::{Matrix6, Vector6};
+use rayon::prelude::*;
 
 /// Marks a particle that is not a node.
 pub(crate) const NO_NODE: u32 = u32::MAX;
@@ -297,26 +298,27 @@ impl Layout {
         }
     }
 
-    /// `y = K_uu x` for `k` column-major columns, using the block-lower
-    /// storage (off-diagonal blocks act twice).
-    pub fn multiply(&self, values: &[f64], x: &[f64], y: &mut [f64], k: usize) {
+    /// `y = K_uu x` for column-major columns (as many as `x` holds), using
+    /// the block-lower storage (off-diagonal blocks act twice). Columns run
+    /// in parallel, each in a fixed order.
+    pub fn multiply(&self, values: &[f64], x: &[f64], y: &mut [f64]) {
         let n = self.ndof();
         let b = self.b;
-        y.fill(0.0);
-        for c in 0..k {
-            let xc = &x[c * n..(c + 1) * n];
-            let yc = &mut y[c * n..(c + 1) * n];
-            for j in 0..n {
-                let jb = j / b;
-                let range = self.col_ptr[j]..self.col_ptr[j + 1];
-                for (&i, &v) in self.row_idx[range.clone()].iter().zip(&values[range]) {
-                    yc[i] += v * xc[j];
-                    if i / b != jb {
-                        yc[j] += v * xc[i];
+        y.par_chunks_mut(n)
+            .zip(x.par_chunks(n))
+            .for_each(|(yc, xc)| {
+                yc.fill(0.0);
+                for j in 0..n {
+                    let jb = j / b;
+                    let range = self.col_ptr[j]..self.col_ptr[j + 1];
+                    for (&i, &v) in self.row_idx[range.clone()].iter().zip(&values[range]) {
+                        yc[i] += v * xc[j];
+                        if i / b != jb {
+                            yc[j] += v * xc[i];
+                        }
                     }
                 }
-            }
-        }
+            });
     }
 }
 

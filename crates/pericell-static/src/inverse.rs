@@ -5,11 +5,15 @@
 //!    `α = (1 − 4ν)/(1 + ν)`, then `E = E_b c (2 + 3α)/(3(4 + α))` gives
 //!    `E_b`. This is the affine (upper-bound) estimate.
 //! 2. **Range.** The static `ν` decreases with `α`: it is largest for a
-//!    central-force network (`α = 0`; about 0.25, the Cauchy value of the
-//!    affine estimate, slightly more with the non-affine relaxation) and
-//!    smallest at the largest admissible `α` (`max_shear_ratio`, default 1,
-//!    where the affine `ν` is 0). Both ends are computed with the static
-//!    solver; a target outside them is a typed error, never a guess.
+//!    central-force network (`α = 0`) and smallest at the largest admissible
+//!    `α` (`max_shear_ratio`, default 1). The affine estimate gives 0.25 (the
+//!    Cauchy value) and 0; the static solver adds the non-affine relaxation,
+//!    which raises both ends the sparser the network is. Measured on dense
+//!    random packings of 2000 equal spheres: `[0.003, 0.251]` at `I_r = 2`,
+//!    `[0.007, 0.251]` at 1.5, `[0.016, 0.274]` at 1.2 and `[0.149, 0.421]`
+//!    at 1.0 (contacts only). Both ends are computed with the static solver
+//!    for the actual packing; a target outside them is a typed error, never
+//!    a guess.
 //! 3. **Corrections.** `ν` depends on `α` only (the stiffness is linear in
 //!    `E_b` at fixed `α`), so a safeguarded secant on `α` (kept inside the
 //!    bracket given by the range) matches `ν`, and after every solve `E_b` is
@@ -98,10 +102,11 @@ pub enum InverseError {
         "target ν = {target} is outside the range [{min:.4}, {max:.4}] that this packing reaches \
          at I_r = {interaction_ratio} with the linear bond law for 0 ≤ G_b/E_b ≤ {max_shear_ratio} \
          (ν is largest for G_b = 0, a central-force network, and smallest at G_b = \
-         {max_shear_ratio} E_b). A larger ν needs a network that relaxes more non-affinely \
-         (another I_r or packing) or a bond law with more than normal and shear stiffness; a \
-         smaller ν needs a larger `max_shear_ratio` (G_b > E_b, towards negative ν) or another \
-         I_r. No choice of E_b, G_b gives this ν here."
+         {max_shear_ratio} E_b); no choice of E_b, G_b gives this ν here. A larger ν needs a \
+         smaller I_r (a sparser network relaxes more non-affinely, which raises both ends of the \
+         range) or a bond law with more than normal and shear stiffness; a smaller ν needs a \
+         larger I_r (the lower end tends to the affine (1 − α)/(4 + α)) or a larger \
+         `max_shear_ratio` (G_b > E_b, towards negative ν)."
     )]
     PoissonOutOfRange {
         target: f64,

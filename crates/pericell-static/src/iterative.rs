@@ -27,7 +27,7 @@
 
 use crate::{assembly::Layout, StaticError};
 use faer::{linalg::solvers::Solve, Mat, Side};
-use nalgebra::{DMatrix, SMatrix};
+use nalgebra::SMatrix;
 use pericell_core::{Mat3, Vec3};
 use rayon::prelude::*;
 
@@ -74,8 +74,8 @@ pub(crate) struct CgReport {
 }
 
 impl BlockRows {
-    /// The pattern of `layout`; `fractional` are the nodes' fractional
-    /// coordinates in the cell, `positions` their positions.
+    /// The block-row pattern of `layout`, and the aggregates: a grid of
+    /// boxes in the fractional coordinates `H⁻¹ x` of the particle positions.
     pub fn new(layout: &Layout, positions: &[Vec3], h_inv: &Mat3) -> Self {
         let n = layout.nodes();
         let b = layout.b;
@@ -241,7 +241,7 @@ impl<'a, const B: usize> Numeric<'a, B> {
             let e = (rows.row_ptr[p]..rows.row_ptr[p + 1])
                 .find(|&e| rows.col[e] == p)
                 .expect("diagonal block");
-            let d = DMatrix::from_fn(B, B, |r, c| val[e][r][c]);
+            let d = SMatrix::<f64, B, B>::from_fn(|r, c| val[e][r][c]);
             let inv = d
                 .cholesky()
                 .ok_or(StaticError::CollectiveMechanism {

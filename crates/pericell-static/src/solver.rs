@@ -73,9 +73,12 @@ pub enum SolverKind {
     /// [`SolverOptions`], iterative above.
     #[default]
     Auto,
-    /// Sparse Cholesky factorization.
+    /// Sparse Cholesky factorization: exact to round-off, reports
+    /// collective mechanisms as errors; memory and time grow fast with N.
     Direct,
-    /// Block-Jacobi preconditioned conjugate gradients.
+    /// Conjugate gradients with a two-level preconditioner (block Jacobi
+    /// plus the rigid-body modes of particle aggregates); memory and time
+    /// grow linearly with N.
     Iterative,
 }
 
@@ -93,12 +96,14 @@ pub struct SolverOptions {
     /// dozen multiply-adds per entry, at a lower rate than the dense kernels
     /// of the factorization; measured on 2 cores at `I_r = 1.5`, the two
     /// break even near N = 300 particles (ratio ≈ 5·10³) and conjugate
-    /// gradients win by 2.5× at N = 600, 4× at N = 1000 and 10× at
-    /// N = 2000, where the factor already takes 10× the memory. Default 5·10³.
+    /// gradients win by 3× at N = 600, 5× at N = 1000, 10× at N = 2000
+    /// (factor 0.2 GB against 35 MB in all) and 80× at N = 10 000 (60 s and
+    /// 3 GB against 0.7 s and 0.17 GB). Default 5·10³.
     pub direct_max_flops_per_entry: f64,
     /// Relative residual at which conjugate gradients stop. Default 10⁻⁹.
     pub cg_tolerance: f64,
-    /// Iteration limit of conjugate gradients. Default 20 000.
+    /// Iteration limit of conjugate gradients. Default 5000 (about 45 are
+    /// needed at `I_r = 1.5`, 120 for contact-only networks, whatever N).
     pub cg_max_iterations: usize,
     /// Largest accepted relative residual `‖K_uu X + K_uE‖/‖K_uE‖` of any
     /// column. Default 10⁻⁶.
@@ -112,7 +117,7 @@ impl Default for SolverOptions {
             direct_max_factor_bytes: 2 << 30,
             direct_max_flops_per_entry: 5e3,
             cg_tolerance: 1e-9,
-            cg_max_iterations: 20_000,
+            cg_max_iterations: 5_000,
             residual_tolerance: 1e-6,
         }
     }
@@ -381,7 +386,7 @@ impl StaticSolver {
         };
         let clock = Instant::now();
         let mut kx = vec![0.0; x.len()];
-        layout.multiply(&asm.values, &x, &mut kx, NRHS);
+        layout.multiply(&asm.values, &x, &mut kx);
         let residual = relative_residual(ndof, &asm, &kx);
         t.check = clock.elapsed().as_secs_f64();
         if residual.is_nan() || residual > self.options.residual_tolerance {

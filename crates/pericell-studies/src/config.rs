@@ -124,6 +124,43 @@ pub enum Preset {
     /// compression, 225° equibiaxial compression), driven by the strain along
     /// that direction.
     Biaxial,
+    /// The path given in `[loading.custom]`.
+    Custom,
+}
+
+/// What one component of a custom path prescribes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ComponentKind {
+    /// The strain component (Mandel: shear components are √2 ε_ij).
+    Strain,
+    /// The stress component (Mandel: shear components are √2 σ_ij), Pa.
+    Stress,
+}
+
+/// One component of a custom path.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CustomComponent {
+    /// Strain or stress prescribed.
+    pub kind: ComponentKind,
+    /// `[progress, value]` knots, progress increasing; constant before the
+    /// first, linear extrapolation after the last.
+    pub knots: Vec<[f64; 2]>,
+}
+
+/// `[loading.custom]`: a basis of Mandel space (rows, orthonormal; the
+/// Cartesian basis if absent) and six components. The progress parameter
+/// advances by `1/steps_per_unit_strain` per step and the run ends at
+/// progress `final_strain`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CustomPath {
+    /// Basis vectors as rows, in Mandel form (xx, yy, zz, √2yz, √2zx, √2xy).
+    #[serde(default)]
+    pub basis: Option<[[f64; 6]; 6]>,
+    /// The six components, in basis order.
+    pub components: Vec<CustomComponent>,
 }
 
 /// `[loading]`.
@@ -156,6 +193,9 @@ pub struct LoadingConfig {
     /// (degrees). Default 225 (equibiaxial compression).
     #[serde(default = "d_stress_angle")]
     pub stress_angle: f64,
+    /// The path of preset "custom".
+    #[serde(default)]
+    pub custom: Option<CustomPath>,
 }
 
 /// `[engine]`.
@@ -424,6 +464,47 @@ impl RunConfig {
                 "must be finite",
             );
         }
+        if l.preset == Preset::Custom {
+            let Some(c) = &l.custom else {
+                return bad(
+                    "loading.custom",
+                    "missing".into(),
+                    "preset \"custom\" needs a [loading.custom] table with six components",
+                );
+            };
+            if c.components.len() != 6 {
+                return bad(
+                    "loading.custom.components",
+                    c.components.len().to_string(),
+                    "give exactly six components (one per basis vector)",
+                );
+            }
+            for (k, comp) in c.components.iter().enumerate() {
+                let ok = !comp.knots.is_empty()
+                    && comp.knots.windows(2).all(|w| w[1][0] > w[0][0])
+                    && comp.knots.iter().flatten().all(|v| v.is_finite());
+                if !ok {
+                    return bad(
+                        &format!("loading.custom.components[{k}].knots"),
+                        format!("{:?}", comp.knots),
+                        "need at least one [progress, value] pair, progress strictly increasing",
+                    );
+                }
+            }
+            if let Some(b) = c.basis {
+                let q = nalgebra::Matrix6::from_fn(|i, j| b[i][j]);
+                let err = (q * q.transpose() - nalgebra::Matrix6::identity())
+                    .abs()
+                    .max();
+                if err > 1e-9 {
+                    return bad(
+                        "loading.custom.basis",
+                        format!("error {err:.1e}"),
+                        "rows must be orthonormal in Mandel form",
+                    );
+                }
+            }
+        }
         let e = &self.engine;
         if !(0.0..1.0).contains(&e.damping) {
             return bad("engine.damping", e.damping.to_string(), "must be in [0, 1)");
@@ -461,6 +542,21 @@ mod tests {
     }
 
     #[test]
+    fn custom_paths_parse() {
+        let c = parse(
+            "version = 1\n[packing]\n[loading]\npreset = \"custom\"\n\
+             [[loading.custom.components]]\nkind = \"strain\"\nknots = [[0, 0], [1, 1]]\n\
+             [[loading.custom.components]]\nkind = \"stress\"\nknots = [[0, 0]]\n\
+             [[loading.custom.components]]\nkind = \"stress\"\nknots = [[0, 0]]\n\
+             [[loading.custom.components]]\nkind = \"stress\"\nknots = [[0, 0]]\n\
+             [[loading.custom.components]]\nkind = \"stress\"\nknots = [[0, 0]]\n\
+             [[loading.custom.components]]\nkind = \"stress\"\nknots = [[0, -1e6], [1e-3, -1e6]]\n",
+        )
+        .unwrap();
+        assert_eq!(c.loading.custom.unwrap().components.len(), 6);
+    }
+
+    #[test]
     fn unknown_keys_and_bad_values_name_the_key() {
         let e = parse("version = 1\n[packing]\n[model]\nyoung = 3\n").unwrap_err();
         assert!(e.to_string().contains("young"), "{e}");
@@ -472,6 +568,8 @@ mod tests {
         assert!(e.to_string().contains("twist"), "{e}");
         let e = parse("version = 1\n[packing]\n[engine]\ntimestep_safety = 3\n").unwrap_err();
         assert!(e.to_string().contains("engine.timestep_safety"), "{e}");
+        let e = parse("version = 1\n[packing]\n[loading]\npreset = \"custom\"\n").unwrap_err();
+        assert!(e.to_string().contains("loading.custom"), "{e}");
         let e = parse("version = 1\n").unwrap_err();
         assert!(e.to_string().contains("packing"), "{e}");
     }

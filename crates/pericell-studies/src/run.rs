@@ -3,10 +3,10 @@
 //! (CSV rows flushed as they are written, VTK at the peak and the end, the
 //! summary JSON at the end — and also when the run fails, with what it had).
 
-use crate::config::{Preset, RunConfig};
+use crate::config::{ComponentKind, Preset, RunConfig};
 use pericell_core::{
     cell::rotation,
-    control::{ControlParams, LoadPath, MixedControl},
+    control::{ControlParams, LoadPath, MixedControl, Prescribed, Ramp},
     dem::{elastic::affine_stiffness, DemParams, Engine},
     generate::CompactionParams,
     generate_packing,
@@ -154,14 +154,39 @@ pub fn path_of(cfg: &RunConfig) -> LoadPath {
         Preset::PureShear => LoadPath::pure_shear(1.0),
         Preset::Hydrostatic => LoadPath::hydrostatic(-1.0),
         Preset::Biaxial => LoadPath::plane_stress(l.stress_angle.to_radians(), 1.0),
+        Preset::Custom => {
+            let c = l.custom.as_ref().expect("validated: custom path present");
+            let ramp = |k: usize| Ramp {
+                knots: c.components[k].knots.iter().map(|p| (p[0], p[1])).collect(),
+            };
+            let comp = |k: usize| match c.components[k].kind {
+                ComponentKind::Strain => Prescribed::Strain(ramp(k)),
+                ComponentKind::Stress => Prescribed::Stress(ramp(k)),
+            };
+            let mut p = LoadPath::cartesian(std::array::from_fn(comp));
+            if let Some(b) = c.basis {
+                p.basis = b;
+            }
+            p
+        }
     }
 }
 
-/// Drive sign and driving strain scale of a path: component 0's ramp slope.
-fn drive_slope(path: &LoadPath) -> f64 {
+/// Drive sign and scale of a path: the slope of component 0 (strain or
+/// stress) per unit progress; custom paths are driven by progress itself.
+fn drive_slope(path: &LoadPath, preset: Preset) -> f64 {
+    let r = match &path.components[0] {
+        Prescribed::Strain(r) | Prescribed::Stress(r) => r,
+    };
+    if preset == Preset::Custom {
+        // Progress-driven; the sign of component 0's ramp orients the drive.
+        let first = r.knots.first().map_or(0.0, |k| k.1);
+        let last = r.knots.last().map_or(0.0, |k| k.1);
+        return if last < first { -1.0 } else { 1.0 };
+    }
     match &path.components[0] {
-        pericell_core::control::Prescribed::Strain(r) => r.at(1.0) - r.at(0.0),
-        _ => 1.0,
+        Prescribed::Strain(r) => r.at(1.0) - r.at(0.0),
+        Prescribed::Stress(_) => 1.0,
     }
 }
 
@@ -308,7 +333,7 @@ pub fn run_simulation(
     let rotated = packing.rotated(&r)?;
     let c0 = affine_stiffness(&rotated, &network, law.young, law.shear);
     let path = path_of(cfg);
-    let slope = drive_slope(&path);
+    let slope = drive_slope(&path, cfg.loading.preset);
     let mut ctrl = MixedControl::new(path, &c0, ControlParams::default());
     let volume = packing.cell().volume();
 

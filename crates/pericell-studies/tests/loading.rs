@@ -1,0 +1,203 @@
+//! Loading paths on real bonded cells (paper Fig. 8): the strain predictor,
+//! mixed control, quasi-staticity, rotated cells and orientation.
+
+use pericell_core::{
+    cell::rotation,
+    control::{ControlParams, LoadPath, MixedControl, Prescribed, Ramp},
+    dem::{elastic::affine_stiffness, DemParams, Engine},
+    generate_packing,
+    law::ElasticLaw,
+    voigt::{strain_to_voigt, voigt_to_strain},
+    BondNetwork, PackingSpec, Vec3,
+};
+use pericell_static::{constants::directional_young, StaticSolver};
+use pericell_studies::{
+    config::RunConfig,
+    run::{run_simulation, RunSummary},
+};
+use std::path::{Path, PathBuf};
+
+fn bundled() -> String {
+    concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/packing-2000.txt"
+    )
+    .to_string()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("pericell-loading-{}-{name}", std::process::id()))
+}
+
+fn run(name: &str, toml: &str) -> RunSummary {
+    let cfg = RunConfig::parse(toml, Path::new("test.toml")).unwrap();
+    run_simulation(&cfg, &tmp(name), &mut |_| {}).unwrap()
+}
+
+fn small_tension(extra_loading: &str) -> String {
+    format!(
+        "version = 1\n[packing]\nparticles = 400\nseed = 3\n[model]\ninteraction_ratio = 1.5\n\
+         [loading]\npreset = \"uniaxial-tension\"\nfinal_strain = 1e-3\n{extra_loading}\n\
+         [output]\nvtk = false\nplot = false\n"
+    )
+}
+
+#[test]
+fn stress_controlled_path_follows_its_target_from_the_first_steps() {
+    // Fig. 8a: σ_xx prescribed as a ramp, all other stresses zero, no user
+    // estimate of E or ν (the predictor starts from the affine stiffness).
+    let spec = PackingSpec {
+        particles: 400,
+        radius: 1e-3,
+        polydispersity: 0.0,
+        seed: 5,
+    };
+    let (packing, _) = generate_packing(&spec, &Default::default(), &mut |_| {}).unwrap();
+    let net = BondNetwork::build(&packing, 1.5).unwrap();
+    let law = ElasticLaw {
+        young: 30e9,
+        shear: 6e9,
+    };
+    let mut eng = Engine::new(&packing, &net, law, DemParams::default()).unwrap();
+    let c0 = affine_stiffness(&packing, &net, law.young, law.shear);
+    let final_stress = 2e6;
+    let steps = 2000;
+    let z = || Prescribed::Stress(Ramp::constant(0.0));
+    let path = LoadPath::cartesian([
+        Prescribed::Stress(Ramp::linear(final_stress)),
+        z(),
+        z(),
+        z(),
+        z(),
+        z(),
+    ]);
+    let mut ctrl = MixedControl::new(path, &c0, ControlParams::default());
+    let dt = 1.0 / steps as f64;
+    let (mut strain, mut stress) = ([0.0; 6], [0.0; 6]);
+    let mut worst: f64 = 0.0;
+    for k in 0..steps {
+        let t = k as f64 * dt;
+        let de = ctrl.increment(t, t + dt, &strain, &stress);
+        let rep = eng.step(&voigt_to_strain(&de)).unwrap();
+        strain = strain_to_voigt(&rep.strain_after);
+        stress = rep.stress_voigt;
+        if k >= 10 {
+            // The stress measured at step k belongs to progress t.
+            worst = worst.max((stress[0] - final_stress * t).abs() / final_stress);
+            for s in &stress[1..] {
+                worst = worst.max(s.abs() / final_stress);
+            }
+        }
+    }
+    assert!(
+        worst < 5e-3,
+        "largest deviation {:.3} % of the final stress",
+        100.0 * worst
+    );
+}
+
+#[test]
+fn uniaxial_tension_keeps_lateral_stresses_below_one_percent() {
+    // On the bundled N = 2000 cell; a 400-sphere cell snaps so violently
+    // after the peak that its lateral stresses briefly reach ~1.3 %.
+    let toml = format!(
+        "version = 1\n[packing]\nfile = \"{}\"\n[loading]\nfinal_strain = 1e-3\n\
+         stop_fraction = 0.2\n[output]\nvtk = true\nplot = true\n",
+        bundled()
+    );
+    let s = run("mixed", &toml);
+    assert!(s.peak_stress > 1e6);
+    assert!(s.strain_at_20_post_peak.is_some(), "reached the post-peak");
+    assert!(
+        s.max_lateral_before_peak < 0.01,
+        "{}",
+        s.max_lateral_before_peak
+    );
+    assert!(
+        s.max_lateral_after_peak < 0.01,
+        "{}",
+        s.max_lateral_after_peak
+    );
+    assert!(
+        s.energy_balance_error.abs() < 0.01,
+        "{}",
+        s.energy_balance_error
+    );
+    for f in [
+        "series.csv",
+        "summary.json",
+        "stress-strain.png",
+        "stress-strain.svg",
+        "peak-bonds.vtu",
+        "end-particles.vtu",
+        "end-cell.vtu",
+    ] {
+        assert!(tmp("mixed").join(f).exists());
+    }
+}
+
+#[test]
+fn default_rate_sits_on_the_converged_curve() {
+    // Fig. 8b: peaks at 2·10⁷ (default) and 6·10⁷ steps per unit strain
+    // agree within 1 %; 2·10⁶ is visibly faster than quasi-static.
+    let peak = |rate: &str| {
+        run(
+            &format!("rate{rate}"),
+            &small_tension(&format!(
+                "steps_per_unit_strain = {rate}\nstop_fraction = 0.5"
+            )),
+        )
+        .peak_stress
+    };
+    let (slow, default) = (peak("6e7"), peak("2e7"));
+    assert!((default / slow - 1.0).abs() < 0.01, "{default} vs {slow}");
+}
+
+#[test]
+fn rotated_elastic_cell_agrees_with_the_rotated_static_tensor() {
+    let packing = pericell_io::read_spherepack(bundled()).unwrap();
+    let net = BondNetwork::build(&packing, 1.5).unwrap();
+    let solver = StaticSolver::new(&packing, &net).unwrap();
+    let c = solver.stiffness(30e9, 6e9).unwrap().voigt;
+    for angle in [0.0f64, 30.0, 45.0] {
+        // Loading along global x of a cell rotated by `angle` about z is
+        // loading along R⁻¹x in the cell's own frame.
+        let r = rotation(&Vec3::z(), angle.to_radians());
+        let e_static = directional_young(&c, &(r.transpose() * Vec3::x())).unwrap();
+        let toml = format!(
+            "version = 1\n[packing]\nfile = \"{}\"\n[model]\neps0 = 1e-2\nepsf = 2e-2\n\
+             cohesion = 1e10\n[loading]\norientation = {angle}\nfinal_strain = 2e-5\n\
+             stop_fraction = 0\n[output]\nvtk = false\nplot = false\n",
+            bundled()
+        );
+        let s = run(&format!("rot{angle}"), &toml);
+        let e_dem = s.peak_stress / s.peak_strain;
+        assert!(
+            (e_dem / e_static - 1.0).abs() < 5e-3,
+            "{angle}°: DEM {e_dem:.4e} static {e_static:.4e}"
+        );
+    }
+}
+
+#[test]
+fn rotated_cells_are_more_ductile_in_tension() {
+    // Fig. 8c on the bundled packing: same elastic branch and nearly the
+    // same strength, but a longer post-peak for rotated cells.
+    let toml = |angle: f64| {
+        format!(
+            "version = 1\n[packing]\nfile = \"{}\"\n[loading]\norientation = {angle}\n\
+             final_strain = 1e-3\nstop_fraction = 0.2\n[output]\nvtk = false\nplot = false\n",
+            bundled()
+        )
+    };
+    let s0 = run("or0", &toml(0.0));
+    for angle in [30.0, 45.0] {
+        let s = run(&format!("or{angle}"), &toml(angle));
+        assert!((s.initial_modulus / s0.initial_modulus - 1.0).abs() < 0.01);
+        assert!((s.peak_stress / s0.peak_stress - 1.0).abs() < 0.05);
+        assert!(
+            s.strain_at_20_post_peak.unwrap() > s0.strain_at_20_post_peak.unwrap(),
+            "{angle}° should be more ductile than 0°"
+        );
+    }
+}
