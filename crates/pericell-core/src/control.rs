@@ -153,30 +153,11 @@ impl LoadPath {
         p
     }
 
-    /// Pure shear: `ε_xx = −ε_yy = rate · t`, other stresses zero. In the
-    /// basis `(1, −1, 0)/√2, (1, 1, 0)/√2, z, shears`.
+    /// Pure shear: `ε_xx = −ε_yy = rate · t`, other stresses zero: the
+    /// plane-stress path at θ = −45°, whose driving strain
+    /// `(ε_xx − ε_yy)/√2` grows at `√2 · rate`.
     pub fn pure_shear(rate: f64) -> Self {
-        let z = || Prescribed::Stress(Ramp::constant(0.0));
-        let mut basis = [[0.0; 6]; 6];
-        basis[0][0] = 1.0 / S2;
-        basis[0][1] = -1.0 / S2;
-        basis[1][0] = 1.0 / S2;
-        basis[1][1] = 1.0 / S2;
-        basis[2][2] = 1.0;
-        basis[3][3] = 1.0;
-        basis[4][4] = 1.0;
-        basis[5][5] = 1.0;
-        Self {
-            basis,
-            components: [
-                Prescribed::Strain(Ramp::linear(rate * S2)),
-                z(),
-                z(),
-                z(),
-                z(),
-                z(),
-            ],
-        }
+        Self::plane_stress(-std::f64::consts::FRAC_PI_4, rate * S2)
     }
 
     /// Hydrostatic strain: `ε_xx = ε_yy = ε_zz = rate · t`, shears zero stress.
@@ -190,28 +171,7 @@ impl LoadPath {
     /// driven by the strain along the stress direction `d = (1, k)/√(1+k²)`:
     /// `a_1 = d · (ε_xx, ε_yy) = rate · t`.
     pub fn biaxial(ratio: f64, rate: f64) -> Self {
-        let z = || Prescribed::Stress(Ramp::constant(0.0));
-        let n = (1.0 + ratio * ratio).sqrt();
-        let mut basis = [[0.0; 6]; 6];
-        basis[0][0] = 1.0 / n;
-        basis[0][1] = ratio / n;
-        basis[1][0] = -ratio / n;
-        basis[1][1] = 1.0 / n;
-        basis[2][2] = 1.0;
-        basis[3][3] = 1.0;
-        basis[4][4] = 1.0;
-        basis[5][5] = 1.0;
-        Self {
-            basis,
-            components: [
-                Prescribed::Strain(Ramp::linear(rate)),
-                z(),
-                z(),
-                z(),
-                z(),
-                z(),
-            ],
-        }
+        Self::plane_stress(ratio.atan(), rate)
     }
 
     /// Plane stress along the direction at `theta` (radians) in the
