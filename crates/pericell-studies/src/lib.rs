@@ -5,8 +5,14 @@
 //!   `[model]`, `[loading]`, `[engine]`, `[output]`), with defaults, units
 //!   and errors that name the key;
 //! - [`bench`]: engine throughput and memory figures;
-//! - [`run`]: one simulation from a config, outputs written as they come.
+//! - [`run`]: one simulation from a config, outputs written as they come;
+//! - [`sweep`]: independent runs in parallel into one folder, resumable,
+//!   sharing a generated packing;
+//! - [`orientation`]: the cell-orientation study (paper §4.2, Fig. 5, 8c)
+//!   and the choice of the most brittle orientation.
 
 pub mod bench;
 pub mod config;
+pub mod orientation;
 pub mod run;
+pub mod sweep;

@@ -18,7 +18,7 @@ use pericell_io::{
     read_spherepack, write_bonds, write_cell_box, write_json, write_particles, IoError, LinePlot,
     Series, SeriesStyle, TableWriter,
 };
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use thiserror::Error;
@@ -32,6 +32,41 @@ pub enum RunError {
     /// Files.
     #[error(transparent)]
     Io(#[from] IoError),
+    /// A sweep's member list is unusable (empty or duplicate names, names
+    /// that are not plain folder names).
+    #[error("invalid sweep: {reason}")]
+    InvalidSweep {
+        /// What is wrong and how to fix it.
+        reason: String,
+    },
+    /// A sweep folder holds a finished member of the same name that was run
+    /// with another config, so resuming would mix two studies.
+    #[error(
+        "`{}` holds member `{name}` run with a different config; use another output folder \
+         or delete `{}`",
+        dir.display(),
+        dir.join(name).display()
+    )]
+    SweepMismatch {
+        /// The sweep folder.
+        dir: PathBuf,
+        /// The member.
+        name: String,
+    },
+    /// A study's options or base config are unusable.
+    #[error("invalid study: {reason}")]
+    InvalidStudy {
+        /// What is wrong and how to fix it.
+        reason: String,
+    },
+    /// A result file written by a run could not be parsed.
+    #[error("cannot read `{}`: {reason}", path.display())]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
 }
 
 /// Progress of a run, for display.
@@ -50,7 +85,7 @@ pub struct RunProgress {
 }
 
 /// Why a run ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum StopReason {
     /// The driving strain reached `final_strain`.
@@ -62,7 +97,7 @@ pub enum StopReason {
 }
 
 /// The summary of a run (`summary.json`).
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunSummary {
     /// Path preset.
     pub preset: Preset,
@@ -267,7 +302,14 @@ fn write_snapshot(
     )?;
     let cf = dir.join(format!("{name}-cell.vtu"));
     write_cell_box(&cf, &s.cell)?;
-    files.extend([pf, bf, cf]);
+    // Bond midpoints and damage, for plots without ParaView.
+    let tf = dir.join(format!("{name}-bonds.csv"));
+    let mut t = TableWriter::create(&tf, &["x", "y", "z", "damage"])?;
+    for ((a, b), d) in s.segments.iter().zip(&s.damage) {
+        let m = 0.5 * (a + b);
+        t.write_row(&[m.x, m.y, m.z, *d])?;
+    }
+    files.extend([pf, bf, cf, tf]);
     Ok(())
 }
 

@@ -81,7 +81,7 @@ fn stress_controlled_path_follows_its_target_from_the_first_steps() {
         let rep = eng.step(&voigt_to_strain(&de)).unwrap();
         strain = strain_to_voigt(&rep.strain_after);
         stress = rep.stress_voigt;
-        if k >= 10 {
+        if k >= 3 {
             // The stress measured at step k belongs to progress t.
             worst = worst.max((stress[0] - final_stress * t).abs() / final_stress);
             for s in &stress[1..] {
@@ -89,6 +89,10 @@ fn stress_controlled_path_follows_its_target_from_the_first_steps() {
             }
         }
     }
+    eprintln!(
+        "predictor: largest deviation {:.4} % of the final stress",
+        100.0 * worst
+    );
     assert!(
         worst < 5e-3,
         "largest deviation {:.3} % of the final stress",

@@ -8,6 +8,7 @@ mod cmd_elastic;
 mod cmd_inspect;
 mod cmd_pack;
 mod cmd_run;
+mod cmd_study;
 mod progress;
 
 use clap::{Parser, Subcommand};
@@ -35,6 +36,8 @@ enum Command {
     Run(cmd_run::RunArgs),
     /// Throughput and memory of the DEM engine on generated cells.
     Bench(cmd_bench::BenchArgs),
+    /// Calibration studies: sweeps of runs (orientation, ...).
+    Study(cmd_study::StudyArgs),
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -51,6 +54,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Elastic(a) => cmd_elastic::run(a),
         Command::Run(a) => cmd_run::run(a),
         Command::Bench(a) => cmd_bench::run(a),
+        Command::Study(a) => cmd_study::run(a),
     }
 }
 
