@@ -261,3 +261,63 @@ fn elastic_reports_all_methods_and_inverts() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("outside the range"), "{err}");
 }
+
+#[test]
+fn run_and_orientation_study_write_their_outputs() {
+    let d = tmp("run");
+    let cfg = d.join("t.toml");
+    std::fs::write(
+        &cfg,
+        "version = 1\n[packing]\nparticles = 200\nseed = 2\n[loading]\nfinal_strain = 1e-3\n\
+         steps_per_unit_strain = 2e6\nstop_fraction = 0.3\n[output]\nvtk = false\nplot = false\n",
+    )
+    .unwrap();
+    let out = pericell()
+        .arg("run")
+        .arg(&cfg)
+        .arg("--json")
+        .arg("--out")
+        .arg(d.join("run"))
+        .output()
+        .unwrap();
+    let v = json(&out);
+    for k in [
+        "peak_stress",
+        "peak_strain",
+        "strain_at_50_post_peak",
+        "dissipated_energy_density",
+        "energy_balance_error",
+        "steps",
+        "seconds",
+    ] {
+        assert!(v.get(k).is_some(), "missing key {k}");
+    }
+    assert!(d.join("run/series.csv").exists() && d.join("run/summary.json").exists());
+
+    let out = pericell()
+        .args(["study", "orientation"])
+        .arg(&cfg)
+        .args(["--angles", "0,45", "--json", "--out"])
+        .arg(d.join("or"))
+        .output()
+        .unwrap();
+    let v = json(&out);
+    assert!(v.to_string().contains("45"));
+    assert!(d.join("or/orientation.csv").exists());
+
+    // A bad key is named.
+    std::fs::write(
+        &cfg,
+        "version = 1\n[packing]\nparticles = 200\n[model]\nyoung = 1\n",
+    )
+    .unwrap();
+    let out = pericell()
+        .arg("run")
+        .arg(&cfg)
+        .arg("--out")
+        .arg(d.join("bad"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("young"));
+}
