@@ -37,10 +37,27 @@ pub trait BondLaw: Send + Sync + Clone + Debug {
     /// Elastic normal and shear moduli `(E_b, G_b)` of an intact bond; they
     /// set the critical time step and the controller's first stiffness.
     fn moduli(&self) -> (f64, f64);
+    /// Constants derived once from the parameters (e.g. `tan φ`) so the
+    /// per-bond update does not recompute them.
+    type Prepared: Copy + Send + Sync + Debug;
+    /// Derives the [`BondLaw::Prepared`] constants (once per pass).
+    fn prepare(&self) -> Self::Prepared;
+    /// [`BondLaw::update`] with constants from [`BondLaw::prepare`] of the
+    /// same law; bitwise the same result.
+    fn update_prepared(
+        &self,
+        prepared: &Self::Prepared,
+        state: &mut Self::State,
+        eps_n: f64,
+        shear: &mut Vec3,
+    ) -> BondResponse;
     /// Update `state` for normal strain `eps_n` and trial elastic shear
     /// strain `shear` (overwritten with the elastic shear strain after the
     /// return).
-    fn update(&self, state: &mut Self::State, eps_n: f64, shear: &mut Vec3) -> BondResponse;
+    #[inline]
+    fn update(&self, state: &mut Self::State, eps_n: f64, shear: &mut Vec3) -> BondResponse {
+        self.update_prepared(&self.prepare(), state, eps_n, shear)
+    }
     /// Damage `ω ∈ [0, 1]` of a bond.
     fn damage(&self, state: &Self::State) -> f64;
     /// Whether a bond carries no tension any more.
@@ -60,10 +77,13 @@ pub struct ElasticLaw {
 
 impl BondLaw for ElasticLaw {
     type State = ();
+    type Prepared = ();
     fn moduli(&self) -> (f64, f64) {
         (self.young, self.shear)
     }
-    fn update(&self, _: &mut (), eps_n: f64, shear: &mut Vec3) -> BondResponse {
+    fn prepare(&self) {}
+    #[inline]
+    fn update_prepared(&self, _: &(), _: &mut (), eps_n: f64, shear: &mut Vec3) -> BondResponse {
         BondResponse {
             normal: self.young * eps_n,
             shear: *shear * self.shear,
@@ -71,6 +91,7 @@ impl BondLaw for ElasticLaw {
             ..Default::default()
         }
     }
+    #[inline]
     fn damage(&self, _: &()) -> f64 {
         0.0
     }
@@ -147,6 +168,7 @@ impl DamagePlasticLaw {
     }
 
     /// Damage for the driver `κ`.
+    #[inline]
     pub fn omega(&self, kappa: f64) -> f64 {
         if kappa <= self.eps0 {
             0.0
@@ -158,14 +180,35 @@ impl DamagePlasticLaw {
     }
 }
 
+/// Constants of a [`DamagePlasticLaw`] derived once per pass.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DamagePlasticPrepared {
+    /// `tan φ`.
+    pub tan_friction: f64,
+}
+
 impl BondLaw for DamagePlasticLaw {
     type State = DamageState;
+    type Prepared = DamagePlasticPrepared;
 
     fn moduli(&self) -> (f64, f64) {
         (self.young, self.shear)
     }
 
-    fn update(&self, st: &mut DamageState, eps_n: f64, shear: &mut Vec3) -> BondResponse {
+    fn prepare(&self) -> DamagePlasticPrepared {
+        DamagePlasticPrepared {
+            tan_friction: self.friction_angle.tan(),
+        }
+    }
+
+    #[inline]
+    fn update_prepared(
+        &self,
+        prep: &DamagePlasticPrepared,
+        st: &mut DamageState,
+        eps_n: f64,
+        shear: &mut Vec3,
+    ) -> BondResponse {
         let e = self.young;
         let mut out = BondResponse::default();
         if eps_n > st.kappa && st.omega < 1.0 {
@@ -190,7 +233,7 @@ impl BondLaw for DamagePlasticLaw {
         let stored_n = 0.5 * sn * eps_n;
         let g = self.shear;
         let mut st_vec = *shear * g;
-        let radius = (self.cohesion * (1.0 - st.omega) - sn * self.friction_angle.tan()).max(0.0);
+        let radius = (self.cohesion * (1.0 - st.omega) - sn * prep.tan_friction).max(0.0);
         let trial = st_vec.norm();
         if trial > radius && g > 0.0 {
             let returned = if trial > 0.0 {
@@ -215,6 +258,7 @@ impl BondLaw for DamagePlasticLaw {
         out
     }
 
+    #[inline]
     fn damage(&self, st: &DamageState) -> f64 {
         st.omega
     }

@@ -107,6 +107,7 @@ pub(crate) fn bond_chunk<L: BondLaw>(
     out: &mut [BondOut],
 ) -> BondPartial {
     let mut p = BondPartial::empty();
+    let prep = law.prepare();
     for ((b, st), o) in bonds.iter_mut().zip(states.iter_mut()).zip(out.iter_mut()) {
         let (i, j) = (b.i as usize, b.j as usize);
         let l = h * (s[j] - s[i] + b.shift);
@@ -120,7 +121,7 @@ pub(crate) fn bond_chunk<L: BondLaw>(
         let dl = l - old;
         let du = dl - wsum.cross(&(l + old)) * (0.25 * dt);
         shear += (du - n * n.dot(&du)) / b.l0;
-        let r = law.update(st, eps_n, &mut shear);
+        let r = law.update_prepared(&prep, st, eps_n, &mut shear);
         let f = (n * r.normal + r.shear) * b.area;
         let torque = (0.5 * l).cross(&f);
         b.branch = l;
