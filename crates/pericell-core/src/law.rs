@@ -185,6 +185,8 @@ impl DamagePlasticLaw {
 pub struct DamagePlasticPrepared {
     /// `tan φ`.
     pub tan_friction: f64,
+    /// `1/(2 G_b)`, or 0 for `G_b = 0` (no shear energy).
+    pub half_inv_shear: f64,
 }
 
 impl BondLaw for DamagePlasticLaw {
@@ -198,6 +200,11 @@ impl BondLaw for DamagePlasticLaw {
     fn prepare(&self) -> DamagePlasticPrepared {
         DamagePlasticPrepared {
             tan_friction: self.friction_angle.tan(),
+            half_inv_shear: if self.shear > 0.0 {
+                0.5 / self.shear
+            } else {
+                0.0
+            },
         }
     }
 
@@ -211,7 +218,10 @@ impl BondLaw for DamagePlasticLaw {
     ) -> BondResponse {
         let e = self.young;
         let mut out = BondResponse::default();
-        if eps_n > st.kappa && st.omega < 1.0 {
+        // Damage can only grow above ε0 (ω = ω(κ) = 0 below it); every other
+        // case just raises κ, written as a select so the common elastic
+        // path has no unpredictable branch.
+        if eps_n > st.kappa && st.omega < 1.0 && (eps_n > self.eps0 || st.omega != 0.0) {
             let k_old = st.kappa.max(self.eps0);
             let k_new = eps_n.min(self.epsf);
             st.kappa = eps_n;
@@ -222,20 +232,20 @@ impl BondLaw for DamagePlasticLaw {
                 out.damage_dissipation = 0.5 * e * k_old * k_new * (w_new - st.omega);
             }
             st.omega = w_new;
-        } else if eps_n > st.kappa {
-            st.kappa = eps_n;
-        }
-        let sn = if eps_n > 0.0 {
-            (1.0 - st.omega) * e * eps_n
         } else {
-            e * eps_n
-        };
+            st.kappa = if eps_n > st.kappa { eps_n } else { st.kappa };
+        }
+        // Tension sees the damaged modulus, compression the intact one.
+        let modulus = if eps_n > 0.0 { (1.0 - st.omega) * e } else { e };
+        let sn = modulus * eps_n;
         let stored_n = 0.5 * sn * eps_n;
         let g = self.shear;
         let mut st_vec = *shear * g;
         let radius = (self.cohesion * (1.0 - st.omega) - sn * prep.tan_friction).max(0.0);
-        let trial = st_vec.norm();
-        if trial > radius && g > 0.0 {
+        // `|σ_T|² > r²` (r ≥ 0) is the yield test; the root only on yield.
+        let trial2 = st_vec.norm_squared();
+        if trial2 > radius * radius && g > 0.0 {
+            let trial = trial2.sqrt();
             let returned = if trial > 0.0 {
                 st_vec * (radius / trial)
             } else {
@@ -249,12 +259,7 @@ impl BondLaw for DamagePlasticLaw {
         }
         out.normal = sn;
         out.shear = st_vec;
-        out.stored = stored_n
-            + if g > 0.0 {
-                0.5 * st_vec.norm_squared() / g
-            } else {
-                0.0
-            };
+        out.stored = stored_n + st_vec.norm_squared() * prep.half_inv_shear;
         out
     }
 

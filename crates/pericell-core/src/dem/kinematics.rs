@@ -73,7 +73,7 @@ pub(crate) fn carry_shear(u: Vec3, n_old: &Vec3, n_new: &Vec3, twist: f64) -> Ve
     let c = n_old.cross(n_new);
     let d = n_old.dot(n_new);
     let cu = c.cross(&u);
-    let mut r = u + cu + c.cross(&cu) / (1.0 + d);
+    let mut r = u + cu + c.cross(&cu) * (1.0 / (1.0 + d));
     if twist != 0.0 {
         // Per-step twists are tiny; the magnitude is restored below, so the
         // second-order rotation is exact to O(φ³).
@@ -111,16 +111,18 @@ pub(crate) fn bond_chunk<L: BondLaw>(
     for ((b, st), o) in bonds.iter_mut().zip(states.iter_mut()).zip(out.iter_mut()) {
         let (i, j) = (b.i as usize, b.j as usize);
         let l = h * (s[j] - s[i] + b.shift);
+        // One division per reciprocal, reused (divisions dominate otherwise).
         let len = l.norm();
-        let n = l / len;
-        let eps_n = (len - b.l0) / b.l0;
+        let n = l * (1.0 / len);
+        let inv_l0 = 1.0 / b.l0;
+        let eps_n = (len - b.l0) * inv_l0;
         let old = b.branch;
-        let n_old = old / old.norm();
+        let n_old = old * (1.0 / old.norm());
         let wsum = w[i] + w[j];
         let mut shear = carry_shear(b.shear, &n_old, &n, 0.5 * wsum.dot(&n) * dt);
         let dl = l - old;
         let du = dl - wsum.cross(&(l + old)) * (0.25 * dt);
-        shear += (du - n * n.dot(&du)) / b.l0;
+        shear += (du - n * n.dot(&du)) * inv_l0;
         let r = law.update_prepared(&prep, st, eps_n, &mut shear);
         let f = (n * r.normal + r.shear) * b.area;
         let torque = (0.5 * l).cross(&f);
@@ -142,13 +144,11 @@ pub(crate) fn bond_chunk<L: BondLaw>(
         p.finite &= fm.is_finite();
         p.max_length = p.max_length.max(len);
         let om = law.damage(st);
-        if om <= 0.0 {
-            p.intact += 1;
-        } else if om >= 1.0 {
-            p.broken += 1;
-        } else {
-            p.damaged += 1;
-        }
+        let intact = om <= 0.0;
+        let broken = !intact && om >= 1.0;
+        p.intact += intact as u64;
+        p.broken += broken as u64;
+        p.damaged += (!intact && !broken) as u64;
     }
     p
 }
