@@ -9,10 +9,16 @@
 //! - [`sweep`]: independent runs in parallel into one folder, resumable,
 //!   sharing a generated packing;
 //! - [`orientation`]: the cell-orientation study (paper §4.2, Fig. 5, 8c)
-//!   and the choice of the most brittle orientation.
+//!   and the choice of the most brittle orientation;
+//! - [`elastic_study`]: Figs. 6–7 and the isotropy of the elastic tensor;
+//! - [`packing_study`]: Fig. 1a (φ against N over seeds) and Fig. 1b;
+//! - [`size`]: the cell and particle size study (paper Fig. 9a);
+//! - [`envelope`]: the plane-stress failure envelope (paper §5, Fig. 10).
 
 pub mod bench;
 pub mod config;
+pub mod elastic_study;
 pub mod orientation;
+pub mod packing_study;
 pub mod run;
 pub mod sweep;

@@ -32,6 +32,9 @@ pub enum RunError {
     /// Files.
     #[error(transparent)]
     Io(#[from] IoError),
+    /// The static solver.
+    #[error(transparent)]
+    Static(#[from] pericell_static::StaticError),
     /// A sweep's member list is unusable (empty or duplicate names, names
     /// that are not plain folder names).
     #[error("invalid sweep: {reason}")]
