@@ -18,7 +18,9 @@
 pub mod bench;
 pub mod config;
 pub mod elastic_study;
+pub mod envelope;
 pub mod orientation;
 pub mod packing_study;
 pub mod run;
+pub mod size;
 pub mod sweep;
