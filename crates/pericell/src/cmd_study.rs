@@ -26,6 +26,10 @@ enum StudyCommand {
     Size(SizeArgs),
     /// Plane-stress failure envelope from proportional (σxx, σyy) paths (paper Fig. 10).
     Envelope(EnvelopeArgs),
+    /// E/E_b and ν against G_b/E_b by all methods, and isotropy (paper Figs. 6–7).
+    Elastic(crate::cmd_study_elastic::ElasticStudyArgs),
+    /// Packing fraction against N over seeds and bond directions (paper Fig. 1).
+    Packing(crate::cmd_study_elastic::PackingStudyArgs),
 }
 
 #[derive(clap::Args, Debug)]
@@ -105,6 +109,8 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
         StudyCommand::Orientation(a) => orientation(a),
         StudyCommand::Size(a) => size(a),
         StudyCommand::Envelope(a) => envelope(a),
+        StudyCommand::Elastic(a) => crate::cmd_study_elastic::elastic(a),
+        StudyCommand::Packing(a) => crate::cmd_study_elastic::packing(a),
     }
 }
 

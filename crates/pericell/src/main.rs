@@ -9,6 +9,7 @@ mod cmd_inspect;
 mod cmd_pack;
 mod cmd_run;
 mod cmd_study;
+mod cmd_study_elastic;
 mod progress;
 
 use clap::{Parser, Subcommand};

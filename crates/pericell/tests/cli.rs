@@ -321,3 +321,49 @@ fn run_and_orientation_study_write_their_outputs() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("young"));
 }
+
+#[test]
+fn elastic_and_packing_studies_run_from_the_cli() {
+    let d = tmp("studies");
+    let packing = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/packing-2000.txt"
+    );
+    let out = pericell()
+        .args([
+            "study",
+            "elastic",
+            packing,
+            "--interaction-ratio",
+            "1.5",
+            "--shear-ratio",
+            "0.2",
+            "--dynamic",
+            "0.5",
+            "--rotations",
+            "0,45",
+            "--json",
+            "--out",
+        ])
+        .arg(d.join("el"))
+        .output()
+        .unwrap();
+    let v = json(&out);
+    assert_eq!(v["isotropy"].as_array().unwrap().len(), 2);
+    let out = pericell()
+        .args([
+            "study",
+            "packing",
+            "--particles",
+            "100",
+            "--seeds",
+            "2",
+            "--json",
+            "--out",
+        ])
+        .arg(d.join("pk"))
+        .output()
+        .unwrap();
+    let v = json(&out);
+    assert_eq!(v["rows"].as_array().unwrap().len(), 2);
+}
