@@ -65,6 +65,19 @@ impl Default for OrientationOptions {
     }
 }
 
+/// A member's driving stress (MPa) against driving strain, from its `series.csv`.
+pub fn drive_curve(member_dir: &Path) -> Result<Vec<(f64, f64)>, RunError> {
+    let cols = read_csv_columns(
+        &member_dir.join("series.csv"),
+        &["drive_strain", "drive_stress"],
+    )?;
+    Ok(cols[0]
+        .iter()
+        .zip(&cols[1])
+        .map(|(e, s)| (*e, s / 1e6))
+        .collect())
+}
+
 /// `start, start + step, …` up to `max` (included when reached up to
 /// rounding).
 pub fn angle_range(start: f64, step: f64, max: f64) -> Result<Vec<f64>, RunError> {
@@ -415,12 +428,7 @@ pub fn run_orientation_study(
         if m.outcome.is_err() {
             continue;
         }
-        let cols = read_csv_columns(&m.dir.join("series.csv"), &["drive_strain", "drive_stress"])?;
-        let pts = cols[0]
-            .iter()
-            .zip(&cols[1])
-            .map(|(e, s)| (*e, s / 1e6))
-            .collect();
+        let pts = drive_curve(&m.dir)?;
         curves
             .series
             .push(Series::line(format!("θ = {}°", r.angle), pts));

@@ -92,6 +92,31 @@ pub struct PackingReport {
 
 const BINS: usize = 10;
 
+/// Fig. 1b: the densities of |n·e| for e = x, y, z (bins on [0, 1]) against
+/// the isotropic reference 1, three panels; `label` is appended to the titles.
+pub fn direction_figure(density: &[Vec<f64>; 3], label: &str) -> Figure {
+    let bins = density[0].len().max(1);
+    let edges: Vec<f64> = (0..=bins).map(|k| k as f64 / bins as f64).collect();
+    let panels: Vec<Panel> = ["x", "y", "z"]
+        .iter()
+        .zip(density.iter())
+        .map(|(ax, d)| {
+            Histogram::new(
+                format!("bond directions against {ax}{label}"),
+                format!("|cos θ| = |n · e_{ax}|"),
+                "probability density",
+                edges.clone(),
+                d.clone(),
+            )
+            .with_reference("isotropic", 1.0)
+            .into()
+        })
+        .collect();
+    let mut fig = Figure::grid(1, 3, panels);
+    fig.size = (1800, 560);
+    fig
+}
+
 /// Run the packing study into `dir`.
 pub fn run_packing_study(
     opts: &PackingStudyOptions,
@@ -215,24 +240,7 @@ pub fn run_packing_study(
         stats.iter().map(|s| (s.particles as f64, s.mean)).collect(),
         SeriesStyle::LineAndPoints,
     ));
-    let edges: Vec<f64> = (0..=BINS).map(|k| k as f64 / BINS as f64).collect();
-    let panels: Vec<Panel> = ["x", "y", "z"]
-        .iter()
-        .zip(density.iter())
-        .map(|(ax, d)| {
-            Histogram::new(
-                format!("bond directions against {ax}, N = {largest}"),
-                format!("|cos θ| = |n · e_{ax}|"),
-                "probability density",
-                edges.clone(),
-                d.clone(),
-            )
-            .with_reference("isotropic", 1.0)
-            .into()
-        })
-        .collect();
-    let mut fig1b = Figure::grid(1, 3, panels);
-    fig1b.size = (1800, 560);
+    let fig1b = direction_figure(&density, &format!(", N = {largest}"));
     for ext in ["png", "svg"] {
         fig1a.save(dir.join(format!("fig1a.{ext}")))?;
         fig1b.save(dir.join(format!("fig1b.{ext}")))?;

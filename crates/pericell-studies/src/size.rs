@@ -46,7 +46,7 @@
 //! C/r, one series per group).
 
 use crate::config::{Preset, RunConfig};
-use crate::orientation::read_csv_columns;
+use crate::orientation::{drive_curve, read_csv_columns};
 use crate::run::{load_packing, RunError, StopReason};
 use crate::sweep::{run_sweep, SweepMember, SweepOptions, SweepProgress};
 use pericell_io::{write_json, Figure, LinePlot, Panel, Series, SeriesStyle, TableWriter};
@@ -422,12 +422,7 @@ pub fn run_size_study(
         if m.outcome.is_err() {
             continue;
         }
-        let cols = read_csv_columns(&m.dir.join("series.csv"), &["drive_strain", "drive_stress"])?;
-        let pts = cols[0]
-            .iter()
-            .zip(&cols[1])
-            .map(|(e, s)| (*e, s / 1e6))
-            .collect();
+        let pts = drive_curve(&m.dir)?;
         let label = match (r.group, r.cell_over_radius) {
             (SizeGroup::FixedRadius, Some(q)) => format!("N = {}, C/r = {q:.1}", r.particles),
             (SizeGroup::FixedCell, Some(q)) => {

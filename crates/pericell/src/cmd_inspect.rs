@@ -1,7 +1,7 @@
 //! `pericell inspect`: the bond network of a packing (paper §2, Fig. 1b).
 
 use pericell_core::{BondNetwork, Vec3};
-use pericell_io::{read_spherepack, Figure, Histogram, Panel};
+use pericell_io::read_spherepack;
 use serde::Serialize;
 use std::path::PathBuf;
 
@@ -65,24 +65,7 @@ pub fn run(args: InspectArgs) -> anyhow::Result<()> {
         direction_density: density.clone(),
     };
     if let Some(plot) = &args.plot {
-        let edges: Vec<f64> = (0..=BINS).map(|k| k as f64 / BINS as f64).collect();
-        let panels: Vec<Panel> = ["x", "y", "z"]
-            .iter()
-            .zip(density.iter())
-            .map(|(ax, d)| {
-                Histogram::new(
-                    format!("bond directions against {ax}"),
-                    format!("|cos θ| = |n · e_{ax}|"),
-                    "probability density",
-                    edges.clone(),
-                    d.clone(),
-                )
-                .with_reference("isotropic", 1.0)
-                .into()
-            })
-            .collect();
-        let mut fig = Figure::grid(1, 3, panels);
-        fig.size = (1800, 560);
+        let fig = pericell_studies::packing_study::direction_figure(&density, "");
         fig.save(plot)?;
     }
     if args.json {
