@@ -13,7 +13,9 @@
 //! - [`elastic_study`]: Figs. 6–7 and the isotropy of the elastic tensor;
 //! - [`packing_study`]: Fig. 1a (φ against N over seeds) and Fig. 1b;
 //! - [`size`]: the cell and particle size study (paper Fig. 9a);
-//! - [`envelope`]: the plane-stress failure envelope (paper §5, Fig. 10).
+//! - [`envelope`]: the plane-stress failure envelope (paper §5, Fig. 10);
+//! - [`reproduce`]: all of the above with the paper's setups, into one
+//!   HTML report.
 
 pub mod bench;
 pub mod config;
@@ -21,6 +23,7 @@ pub mod elastic_study;
 pub mod envelope;
 pub mod orientation;
 pub mod packing_study;
+pub mod reproduce;
 pub mod run;
 pub mod size;
 pub mod sweep;

@@ -210,22 +210,30 @@ pub fn path_of(cfg: &RunConfig) -> LoadPath {
     }
 }
 
-/// Drive sign and scale of a path: the slope of component 0 (strain or
-/// stress) per unit progress; custom paths are driven by progress itself.
-fn drive_slope(path: &LoadPath, preset: Preset) -> f64 {
-    let r = match &path.components[0] {
-        Prescribed::Strain(r) | Prescribed::Stress(r) => r,
-    };
+/// The driving component `k` of a path and its slope `a_k = slope · t`:
+/// the first strain-prescribed component that grows. The driving strain is
+/// `a_k / slope` (= the progress: ε_xx in uniaxial and pure shear, γ_xy in
+/// simple shear, −ε_xx in hydrostatic compression) and the driving stress its
+/// work conjugate `b_k · slope` (σ_xx, σ_xx − σ_yy, σ_xy, −σ_xx), so both are
+/// positive along the drive. Custom paths are driven by their component 0
+/// with slope ±1 (the sign of its ramp).
+pub fn drive_of(path: &LoadPath, preset: Preset) -> (usize, f64) {
     if preset == Preset::Custom {
-        // Progress-driven; the sign of component 0's ramp orients the drive.
+        let r = match &path.components[0] {
+            Prescribed::Strain(r) | Prescribed::Stress(r) => r,
+        };
         let first = r.knots.first().map_or(0.0, |k| k.1);
         let last = r.knots.last().map_or(0.0, |k| k.1);
-        return if last < first { -1.0 } else { 1.0 };
+        return (0, if last < first { -1.0 } else { 1.0 });
     }
-    match &path.components[0] {
-        Prescribed::Strain(r) => r.at(1.0) - r.at(0.0),
-        Prescribed::Stress(_) => 1.0,
-    }
+    path.components
+        .iter()
+        .enumerate()
+        .find_map(|(k, c)| match c {
+            Prescribed::Strain(r) if r.at(1.0) != r.at(0.0) => Some((k, r.at(1.0) - r.at(0.0))),
+            _ => None,
+        })
+        .unwrap_or((0, 1.0))
 }
 
 /// What the VTK writer needs from a moment of the run.
@@ -378,7 +386,7 @@ pub fn run_simulation(
     let rotated = packing.rotated(&r)?;
     let c0 = affine_stiffness(&rotated, &network, law.young, law.shear);
     let path = path_of(cfg);
-    let slope = drive_slope(&path, cfg.loading.preset);
+    let (drive, slope) = drive_of(&path, cfg.loading.preset);
     let mut ctrl = MixedControl::new(path, &c0, ControlParams::default());
     let volume = packing.cell().volume();
 
@@ -388,7 +396,7 @@ pub fn run_simulation(
     files.push(series_path);
 
     let dt_progress = 1.0 / l.steps_per_unit_strain;
-    let t_final = l.final_strain / slope.abs();
+    let t_final = l.final_strain;
     let mut t = 0.0;
     let mut strain = [0.0; 6];
     let mut stress = [0.0; 6];
@@ -410,9 +418,9 @@ pub fn run_simulation(
         strain = strain_to_voigt(&rep.strain_after);
         stress = rep.stress_voigt;
         let (a, b) = ctrl.components(&strain, &stress);
-        let drive_strain = a[0] * slope.signum();
-        let drive_stress = b[0] * slope.signum();
-        let lateral = (1..6)
+        let drive_strain = a[drive] / slope;
+        let drive_stress = b[drive] * slope;
+        let lateral = (0..6)
             .filter(|&k| !ctrl.target(k, t).1)
             .map(|k| (b[k] - ctrl.target(k, t).0).abs())
             .fold(0.0, f64::max);

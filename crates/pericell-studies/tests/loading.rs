@@ -205,3 +205,28 @@ fn rotated_cells_are_more_ductile_in_tension() {
         );
     }
 }
+
+#[test]
+fn simple_and_pure_shear_are_driven_by_their_shear_strain() {
+    // Regression: the drive is the first growing strain-controlled component
+    // (γ_xy for simple shear), not component 0 (σ_xx, stress-controlled).
+    for preset in ["simple-shear", "pure-shear"] {
+        let toml = format!(
+            "version = 1\n[packing]\nparticles = 300\nseed = 3\n[loading]\npreset = \"{preset}\"\n\
+             final_strain = 2e-3\nsteps_per_unit_strain = 2e6\nstop_fraction = 0.5\n\
+             [output]\nvtk = false\nplot = false\n"
+        );
+        let s = run(preset, &toml);
+        assert!(s.peak_stress > 1e6, "{preset}: peak {}", s.peak_stress);
+        assert!(
+            s.peak_strain > 5e-5,
+            "{preset}: peak strain {}",
+            s.peak_strain
+        );
+        assert!(
+            s.max_lateral_before_peak < 0.01,
+            "{preset}: {}",
+            s.max_lateral_before_peak
+        );
+    }
+}

@@ -7,6 +7,7 @@ mod cmd_bench;
 mod cmd_elastic;
 mod cmd_inspect;
 mod cmd_pack;
+mod cmd_reproduce;
 mod cmd_run;
 mod cmd_study;
 mod cmd_study_elastic;
@@ -39,6 +40,8 @@ enum Command {
     Bench(cmd_bench::BenchArgs),
     /// Calibration studies: sweeps of runs (orientation, ...).
     Study(cmd_study::StudyArgs),
+    /// Run the paper's studies and write DIR/report.html with every figure.
+    Reproduce(cmd_reproduce::ReproduceArgs),
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -56,6 +59,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Run(a) => cmd_run::run(a),
         Command::Bench(a) => cmd_bench::run(a),
         Command::Study(a) => cmd_study::run(a),
+        Command::Reproduce(a) => cmd_reproduce::run(a),
     }
 }
 

@@ -1,0 +1,43 @@
+//! `pericell reproduce`: run the paper's studies and write one HTML report
+//! (`DIR/report.html`, `DIR/reproduce.json`).
+
+use crate::progress;
+use pericell_studies::{
+    config::RunConfig,
+    reproduce::{key_rows, run_reproduction},
+};
+use std::path::{Path, PathBuf};
+
+/// The bundled base config (`examples/paper.toml`).
+const PAPER_TOML: &str = include_str!("../../../examples/paper.toml");
+
+#[derive(clap::Args, Debug)]
+pub struct ReproduceArgs {
+    /// Output folder (one sub-folder per study, report.html, reproduce.json).
+    #[arg(long)]
+    out: PathBuf,
+    /// Small cells and few members (a few minutes instead of ~30).
+    #[arg(long)]
+    quick: bool,
+    /// Base config (TOML with a generated [packing]); default: the bundled
+    /// examples/paper.toml.
+    #[arg(long)]
+    config: Option<PathBuf>,
+}
+
+pub fn run(a: ReproduceArgs) -> anyhow::Result<()> {
+    let base = match &a.config {
+        Some(p) => RunConfig::load(p)?,
+        None => RunConfig::parse(PAPER_TOML, Path::new("examples/paper.toml"))?,
+    };
+    let pb = progress::spinner("reproduce");
+    let r = run_reproduction(&base, a.quick, &a.out, &mut |m| {
+        pb.set_message(m.to_string())
+    })?;
+    pb.finish_and_clear();
+    for (k, v) in key_rows(&r) {
+        println!("{k:<50} {v}");
+    }
+    println!("report {}", r.html.display());
+    Ok(())
+}
