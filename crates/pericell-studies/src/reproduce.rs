@@ -143,7 +143,7 @@ impl ReproOptions {
             shear_angles: vec![0.0, 45.0],
             size_particles: vec![200],
             envelope_paths: 4,
-            envelope_cohesion_factors: vec![1.0],
+            envelope_cohesion_factors: vec![1.0, 0.5],
             envelope_min_final_strain: 1e-2,
         }
     }
@@ -636,7 +636,7 @@ pub fn run_reproduction_with(
                 name: if f == 1.0 {
                     "base".to_string()
                 } else {
-                    format!("cohesion x{f}")
+                    format!("cohesion-x{f}")
                 },
                 config: c,
             }
