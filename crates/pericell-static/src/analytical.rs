@@ -27,8 +27,8 @@
 //! part `G = c (2 E_b + 3 G_b)/30` do not depend on the bond directions. Only
 //! the anisotropic remainder of `D` does.
 
-use crate::{constants::Voigt6, kinematics::strain_map, StaticError};
-use pericell_core::{cell::shift_vec, BondNetwork, Packing};
+use crate::{constants::Voigt6, StaticError};
+use pericell_core::{BondNetwork, Packing};
 use serde::{Deserialize, Serialize};
 
 /// The affine Voigt stiffness `D` of the bond list (Pa), using each bond's
@@ -43,7 +43,6 @@ pub fn affine_stiffness(
     check_moduli(young, shear)?;
     let x = packing.positions();
     let cell = packing.cell();
-    let mut d = nalgebra::Matrix6::<f64>::zeros();
     for (b, bond) in network.bonds.iter().enumerate() {
         let (i, j) = (bond.i as usize, bond.j as usize);
         if i >= x.len() || j >= x.len() {
@@ -53,23 +52,19 @@ pub fn affine_stiffness(
                 particles: x.len(),
             });
         }
-        let branch = x[j] + cell.h() * shift_vec(bond.shift) - x[i];
-        let l = branch.norm();
-        if !(l.is_finite() && l > 0.0) {
+        let l = cell.branch(&x[i], &x[j], bond.shift).norm();
+        if l.is_nan() || l <= 0.0 {
             return Err(StaticError::DegenerateBond {
                 bond: b,
                 length: l,
                 area: bond.area,
             });
         }
-        let n = branch / l;
-        let g = strain_map(&n);
-        let nn = n * n.transpose();
-        let m = nn * young + (pericell_core::Mat3::identity() - nn) * shear;
-        d += g.transpose() * m * g * (bond.area * l);
     }
-    let d = d / cell.volume();
-    Ok(crate::constants::from_matrix(&d))
+    // One implementation of the tensor, shared with the DEM controller.
+    Ok(pericell_core::dem::elastic::affine_stiffness(
+        packing, network, young, shear,
+    ))
 }
 
 /// The isotropic estimate of the affine stiffness (closed form).

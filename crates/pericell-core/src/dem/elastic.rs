@@ -82,7 +82,8 @@ pub fn dynamic_stiffness(
 }
 
 /// Affine (Voigt upper bound) stiffness of the bond list,
-/// `D = (1/V) Σ A l (E_b N⊗N + G_b TᵀT)`, in Voigt form.
+/// `D = (1/V) Σ A l (E_b N⊗N + G_b TᵀT)`, in Voigt form, with each bond's
+/// current branch in `packing` (so it also holds for a rotated packing).
 pub fn affine_stiffness(
     packing: &Packing,
     network: &BondNetwork,
@@ -92,9 +93,17 @@ pub fn affine_stiffness(
     let v = packing.cell().volume();
     let mut d = [[0.0; 6]; 6];
     let pairs = crate::voigt::VOIGT_PAIRS;
+    let x = packing.positions();
     for b in &network.bonds {
-        let n = b.normal;
-        let w = b.area * b.length / v;
+        // The branch from this packing's positions, not the network's stored
+        // normal: a network built before a rigid rotation keeps its shifts
+        // but not its directions.
+        let branch = packing
+            .cell()
+            .branch(&x[b.i as usize], &x[b.j as usize], b.shift);
+        let l = branch.norm();
+        let n = branch / l;
+        let w = b.area * l / v;
         // σ_ij = w Σ_kl [E n_i n_j n_k n_l + G sym_ij( (δ_ik − n_i n_k) n_l n_j ... )] ε_kl
         for (a, &(i, j)) in pairs.iter().enumerate() {
             for (c, &(k, l)) in pairs.iter().enumerate() {
