@@ -14,10 +14,13 @@
 //! - [`packing_study`]: Fig. 1a (φ against N over seeds) and Fig. 1b;
 //! - [`size`]: the cell and particle size study (paper Fig. 9a);
 //! - [`envelope`]: the plane-stress failure envelope (paper §5, Fig. 10);
+//! - [`calibrate`]: inverse calibration from macroscopic targets to the six
+//!   bond parameters (`pericell calibrate`);
 //! - [`reproduce`]: all of the above with the paper's setups, into one
 //!   HTML report.
 
 pub mod bench;
+pub mod calibrate;
 pub mod config;
 pub mod elastic_study;
 pub mod envelope;

@@ -715,7 +715,7 @@ fn brittle_of(or: &OrientationReport) -> Option<Brittle> {
 }
 
 /// Escape text for HTML.
-fn esc(s: &str) -> String {
+pub(crate) fn esc(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")

@@ -62,6 +62,12 @@ pub enum RunError {
         /// What is wrong and how to fix it.
         reason: String,
     },
+    /// Stopped on request after some evaluations (used to test resuming).
+    #[error("interrupted after {after} evaluations; run again with --resume to continue")]
+    Interrupted {
+        /// Evaluations finished and logged.
+        after: usize,
+    },
     /// A result file written by a run could not be parsed.
     #[error("cannot read `{}`: {reason}", path.display())]
     Parse {

@@ -4,6 +4,7 @@
 //! own module.
 
 mod cmd_bench;
+mod cmd_calibrate;
 mod cmd_elastic;
 mod cmd_inspect;
 mod cmd_pack;
@@ -34,6 +35,8 @@ enum Command {
     Inspect(cmd_inspect::InspectArgs),
     /// Macroscopic elastic stiffness of a bonded packing, or E_b, G_b from E, ν.
     Elastic(cmd_elastic::ElasticArgs),
+    /// Calibrate the six bond parameters to macroscopic targets (TOML).
+    Calibrate(cmd_calibrate::CalibrateArgs),
     /// Load a bonded periodic cell along a path from a TOML config.
     Run(cmd_run::RunArgs),
     /// Throughput and memory of the DEM engine on generated cells.
@@ -56,6 +59,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Pack(a) => cmd_pack::run(a),
         Command::Inspect(a) => cmd_inspect::run(a),
         Command::Elastic(a) => cmd_elastic::run(a),
+        Command::Calibrate(a) => cmd_calibrate::run(a),
         Command::Run(a) => cmd_run::run(a),
         Command::Bench(a) => cmd_bench::run(a),
         Command::Study(a) => cmd_study::run(a),

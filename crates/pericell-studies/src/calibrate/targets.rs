@@ -1,0 +1,531 @@
+//! The targets file of `pericell calibrate` (TOML): what the material should
+//! do, the model choices that are not calibrated, and the calibration's own
+//! settings. Unknown keys are errors; a bad value is reported with its key.
+//!
+//! ```toml
+//! version = 1
+//! [targets]
+//! young = { value = 30e9, tolerance = 0.02 }          # E, Pa
+//! poisson = { value = 0.2, tolerance = 0.01 }         # ν (absolute tolerance)
+//! tensile_strength = { value = 3e6, tolerance = 0.05 }
+//! compressive_strength = { value = 35e6, tolerance = 0.05 }
+//! fracture_energy = { value = 100, tolerance = 0.1 }  # G_F, J/m²
+//! [model]
+//! interaction_ratio = 1.5
+//! radius = 5e-3
+//! particles = 2000
+//! ```
+//!
+//! Tolerances are relative to the target (0.05 = 5 %) except for ν, whose
+//! tolerance is absolute. Weights (default 1) scale a target's share of the
+//! misfit `M = Σ w_i (r_i / tol_i)²`, `r_i` the relative error.
+
+use crate::config::ConfigError;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// The targets-file layout version this build reads.
+pub const TARGETS_VERSION: u32 = 1;
+
+/// One target value.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Target {
+    /// The value (SI units).
+    pub value: f64,
+    /// Allowed relative error (absolute for ν). Default 0.05.
+    #[serde(default = "d_tol")]
+    pub tolerance: f64,
+    /// Weight in the misfit. Default 1.
+    #[serde(default = "d_one")]
+    pub weight: f64,
+}
+
+/// The softening target "uniaxial tension has fallen to `fraction` of its
+/// peak at the strain `value`".
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SofteningStrain {
+    /// Macroscopic strain (along the load) where the stress has fallen to
+    /// `fraction` of the peak.
+    pub value: f64,
+    /// Fraction of the peak, in (0, 1). Default 0.5.
+    #[serde(default = "d_half")]
+    pub fraction: f64,
+    /// Allowed relative error. Default 0.05.
+    #[serde(default = "d_tol")]
+    pub tolerance: f64,
+    /// Weight in the misfit. Default 1.
+    #[serde(default = "d_one")]
+    pub weight: f64,
+}
+
+/// `[targets]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Targets {
+    /// Young's modulus E (Pa).
+    pub young: Target,
+    /// Poisson's ratio ν (tolerance absolute).
+    pub poisson: Target,
+    /// Uniaxial tensile strength f_t (Pa).
+    pub tensile_strength: Target,
+    /// Uniaxial compressive strength f_c (Pa, positive).
+    pub compressive_strength: Target,
+    /// Fracture energy G_F (J/m²): energy dissipated in uniaxial tension until
+    /// the stress has fallen to 10 % of the peak, per unit cell cross-section.
+    /// Give this or `softening_strain`.
+    #[serde(default)]
+    pub fracture_energy: Option<Target>,
+    /// Strain where uniaxial tension has fallen to a fraction of its peak.
+    #[serde(default)]
+    pub softening_strain: Option<SofteningStrain>,
+    /// Equibiaxial over uniaxial compressive strength f_bc/f_c (optional).
+    #[serde(default)]
+    pub biaxial_ratio: Option<Target>,
+}
+
+/// `[model]`: what is chosen, not calibrated.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelChoice {
+    /// Interaction ratio I_r. Default 1.5.
+    #[serde(default = "d_ir")]
+    pub interaction_ratio: f64,
+    /// Mean particle radius r (m). Default 5e-3. G_F scales with it.
+    #[serde(default = "d_radius")]
+    pub radius: f64,
+    /// Particles per cell N. Default 2000 (unless `cell_size` is given).
+    #[serde(default)]
+    pub particles: Option<usize>,
+    /// Cell edge C (m), instead of `particles`: N = 0.634 C³ / (4/3 π r³).
+    #[serde(default)]
+    pub cell_size: Option<f64>,
+    /// Relative half-width of the radius distribution. Default 0.
+    #[serde(default)]
+    pub polydispersity: f64,
+    /// Packing seeds: the first calibrates, all give the scatter. Default
+    /// [1, 2, 3].
+    #[serde(default = "d_seeds")]
+    pub seeds: Vec<u64>,
+    /// Friction angle φ (degrees): the start value, and the value kept when
+    /// no target identifies it (without `biaxial_ratio`). Default 30.
+    #[serde(default = "d_phi")]
+    pub friction_angle: f64,
+    /// Particle density (kg/m³; scaled freely, runs are quasi-static).
+    /// Default 2500.
+    #[serde(default = "d_density")]
+    pub density: f64,
+}
+
+impl Default for ModelChoice {
+    fn default() -> Self {
+        Self {
+            interaction_ratio: d_ir(),
+            radius: d_radius(),
+            particles: None,
+            cell_size: None,
+            polydispersity: 0.0,
+            seeds: d_seeds(),
+            friction_angle: d_phi(),
+            density: d_density(),
+        }
+    }
+}
+
+/// `[calibration]`: the procedure's settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Procedure {
+    /// Cell orientations about z (degrees) searched for the most brittle one.
+    /// Default [0, 15, 30, 45] (the cubic cell repeats every 90°, mirrors at 45°).
+    #[serde(default = "d_orientations")]
+    pub orientations: Vec<f64>,
+    /// Steps per unit driving strain of every run. Default 1e7 (peaks within
+    /// 0.5 % of those at 2e7 on the bundled cell).
+    #[serde(default = "d_rate")]
+    pub steps_per_unit_strain: f64,
+    /// Evaluations (batches of cell runs) allowed for the inelastic stages
+    /// and the joint refinement together. Default 40.
+    #[serde(default = "d_evals")]
+    pub max_evaluations: usize,
+    /// Paths of the failure envelope of the calibrated material (0: none).
+    /// Default 8.
+    #[serde(default = "d_envelope")]
+    pub envelope_paths: usize,
+    /// Re-check the most brittle orientation with the final parameters.
+    /// Default true.
+    #[serde(default = "d_true")]
+    pub recheck_orientation: bool,
+}
+
+impl Default for Procedure {
+    fn default() -> Self {
+        Self {
+            orientations: d_orientations(),
+            steps_per_unit_strain: d_rate(),
+            max_evaluations: d_evals(),
+            envelope_paths: d_envelope(),
+            recheck_orientation: true,
+        }
+    }
+}
+
+/// The whole targets file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TargetsFile {
+    /// Layout version; must be 1.
+    pub version: u32,
+    /// What to reach.
+    pub targets: Targets,
+    /// Model choices.
+    #[serde(default)]
+    pub model: ModelChoice,
+    /// Procedure settings.
+    #[serde(default)]
+    pub calibration: Procedure,
+}
+
+fn d_tol() -> f64 {
+    0.05
+}
+fn d_one() -> f64 {
+    1.0
+}
+fn d_half() -> f64 {
+    0.5
+}
+fn d_ir() -> f64 {
+    1.5
+}
+fn d_radius() -> f64 {
+    5e-3
+}
+fn d_seeds() -> Vec<u64> {
+    vec![1, 2, 3]
+}
+fn d_phi() -> f64 {
+    30.0
+}
+fn d_density() -> f64 {
+    2500.0
+}
+fn d_orientations() -> Vec<f64> {
+    vec![0.0, 15.0, 30.0, 45.0]
+}
+fn d_rate() -> f64 {
+    1e7
+}
+fn d_evals() -> usize {
+    40
+}
+fn d_envelope() -> usize {
+    8
+}
+fn d_true() -> bool {
+    true
+}
+
+/// Packing fraction assumed to turn a cell edge into a particle count.
+pub const ASSUMED_PACKING_FRACTION: f64 = 0.634;
+
+impl TargetsFile {
+    /// Read and check a targets file.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::parse(&text, path)
+    }
+
+    /// Parse and check targets text; `path` names it in errors.
+    pub fn parse(text: &str, path: &Path) -> Result<Self, ConfigError> {
+        let t: Self = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            path: path.to_path_buf(),
+            message: e.to_string().trim_end().replace('\n', " "),
+        })?;
+        t.validate(path)?;
+        Ok(t)
+    }
+
+    /// Particles per cell: `particles`, or from `cell_size`, or 2000.
+    pub fn particles(&self) -> usize {
+        match (self.model.particles, self.model.cell_size) {
+            (Some(n), _) => n,
+            (None, Some(c)) => {
+                let r = self.model.radius;
+                let v = 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+                (ASSUMED_PACKING_FRACTION * c.powi(3) / v).round() as usize
+            }
+            (None, None) => 2000,
+        }
+    }
+
+    /// Check ranges; the error names the key and says what to do.
+    pub fn validate(&self, path: &Path) -> Result<(), ConfigError> {
+        let err = |key: &str, value: String, reason: &str| ConfigError::Value {
+            path: PathBuf::from(path),
+            key: key.to_string(),
+            value,
+            reason: reason.to_string(),
+        };
+        if self.version != TARGETS_VERSION {
+            return Err(err(
+                "version",
+                self.version.to_string(),
+                "this build reads targets files of version 1",
+            ));
+        }
+        let t = &self.targets;
+        let check = |key: &str, tg: &Target, lo: f64, hi: f64| -> Result<(), ConfigError> {
+            if !(tg.value.is_finite() && tg.value > lo && tg.value < hi) {
+                return Err(err(
+                    &format!("targets.{key}.value"),
+                    tg.value.to_string(),
+                    &format!("must be in ({lo}, {hi})"),
+                ));
+            }
+            if !(tg.tolerance.is_finite() && tg.tolerance > 0.0 && tg.tolerance < 1.0) {
+                return Err(err(
+                    &format!("targets.{key}.tolerance"),
+                    tg.tolerance.to_string(),
+                    "must be in (0, 1) (relative; absolute for poisson)",
+                ));
+            }
+            if !(tg.weight.is_finite() && tg.weight > 0.0) {
+                return Err(err(
+                    &format!("targets.{key}.weight"),
+                    tg.weight.to_string(),
+                    "must be positive",
+                ));
+            }
+            Ok(())
+        };
+        check("young", &t.young, 0.0, f64::INFINITY)?;
+        check("poisson", &t.poisson, -1.0, 0.5)?;
+        check("tensile_strength", &t.tensile_strength, 0.0, f64::INFINITY)?;
+        check(
+            "compressive_strength",
+            &t.compressive_strength,
+            0.0,
+            f64::INFINITY,
+        )?;
+        match (&t.fracture_energy, &t.softening_strain) {
+            (Some(g), None) => check("fracture_energy", g, 0.0, f64::INFINITY)?,
+            (None, Some(s)) => {
+                let tg = Target {
+                    value: s.value,
+                    tolerance: s.tolerance,
+                    weight: s.weight,
+                };
+                check("softening_strain", &tg, 0.0, 1.0)?;
+                if !(s.fraction > 0.0 && s.fraction < 1.0) {
+                    return Err(err(
+                        "targets.softening_strain.fraction",
+                        s.fraction.to_string(),
+                        "must be in (0, 1)",
+                    ));
+                }
+            }
+            (Some(_), Some(_)) => {
+                return Err(err(
+                    "targets.softening_strain",
+                    "given".into(),
+                    "give one softening target: fracture_energy or softening_strain, not both",
+                ))
+            }
+            (None, None) => {
+                return Err(err(
+                    "targets.fracture_energy",
+                    "missing".into(),
+                    "give one softening target: fracture_energy (J/m²) or softening_strain",
+                ))
+            }
+        }
+        if let Some(b) = &t.biaxial_ratio {
+            check("biaxial_ratio", b, 0.0, 100.0)?;
+        }
+        if t.compressive_strength.value <= t.tensile_strength.value {
+            return Err(err(
+                "targets.compressive_strength.value",
+                t.compressive_strength.value.to_string(),
+                "must exceed targets.tensile_strength.value (quasi-brittle materials are \
+                 stronger in compression)",
+            ));
+        }
+        let m = &self.model;
+        if !(m.interaction_ratio.is_finite() && m.interaction_ratio >= 1.0) {
+            return Err(err(
+                "model.interaction_ratio",
+                m.interaction_ratio.to_string(),
+                "must be at least 1",
+            ));
+        }
+        if !(m.radius.is_finite() && m.radius > 0.0) {
+            return Err(err(
+                "model.radius",
+                m.radius.to_string(),
+                "must be positive (m)",
+            ));
+        }
+        if m.particles.is_some() && m.cell_size.is_some() {
+            return Err(err(
+                "model.cell_size",
+                format!("{:?}", m.cell_size),
+                "give particles or cell_size, not both",
+            ));
+        }
+        if let Some(c) = m.cell_size {
+            if !(c.is_finite() && c > 0.0) {
+                return Err(err(
+                    "model.cell_size",
+                    c.to_string(),
+                    "must be positive (m)",
+                ));
+            }
+        }
+        let n = self.particles();
+        if n < 100 {
+            return Err(err(
+                if m.cell_size.is_some() {
+                    "model.cell_size"
+                } else {
+                    "model.particles"
+                },
+                n.to_string(),
+                "the cell holds fewer than 100 particles: too small to represent a material \
+                 (use at least 1000 for calibration)",
+            ));
+        }
+        if !(0.0..0.5).contains(&m.polydispersity) {
+            return Err(err(
+                "model.polydispersity",
+                m.polydispersity.to_string(),
+                "must be in [0, 0.5)",
+            ));
+        }
+        if m.seeds.is_empty() {
+            return Err(err("model.seeds", "[]".into(), "give at least one seed"));
+        }
+        for (i, s) in m.seeds.iter().enumerate() {
+            if m.seeds[..i].contains(s) {
+                return Err(err(
+                    "model.seeds",
+                    format!("{:?}", m.seeds),
+                    "seeds must differ",
+                ));
+            }
+        }
+        if !(m.friction_angle > 0.0 && m.friction_angle < 80.0) {
+            return Err(err(
+                "model.friction_angle",
+                m.friction_angle.to_string(),
+                "must be in (0, 80) degrees",
+            ));
+        }
+        if !(m.density.is_finite() && m.density > 0.0) {
+            return Err(err(
+                "model.density",
+                m.density.to_string(),
+                "must be positive",
+            ));
+        }
+        let c = &self.calibration;
+        if c.orientations.is_empty() || c.orientations.iter().any(|a| !a.is_finite()) {
+            return Err(err(
+                "calibration.orientations",
+                format!("{:?}", c.orientations),
+                "give at least one finite angle (degrees)",
+            ));
+        }
+        if !(c.steps_per_unit_strain.is_finite() && c.steps_per_unit_strain >= 1e5) {
+            return Err(err(
+                "calibration.steps_per_unit_strain",
+                c.steps_per_unit_strain.to_string(),
+                "must be at least 1e5 (fewer steps are not quasi-static; 1e7 is the default)",
+            ));
+        }
+        if c.max_evaluations < 2 {
+            return Err(err(
+                "calibration.max_evaluations",
+                c.max_evaluations.to_string(),
+                "must be at least 2",
+            ));
+        }
+        if c.envelope_paths != 0 && !(3..=72).contains(&c.envelope_paths) {
+            return Err(err(
+                "calibration.envelope_paths",
+                c.envelope_paths.to_string(),
+                "must be 0 (no envelope) or between 3 and 72",
+            ));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const BASE: &str = r#"
+version = 1
+[targets]
+young = { value = 30e9 }
+poisson = { value = 0.2, tolerance = 0.01 }
+tensile_strength = { value = 3e6 }
+compressive_strength = { value = 35e6 }
+fracture_energy = { value = 100, tolerance = 0.1 }
+"#;
+
+    #[test]
+    fn defaults_and_particles() {
+        let t = TargetsFile::parse(BASE, Path::new("t.toml")).unwrap();
+        assert_eq!(t.particles(), 2000);
+        assert_eq!(t.model.seeds, vec![1, 2, 3]);
+        assert_eq!(t.targets.young.tolerance, 0.05);
+        let with_cell = format!("{BASE}[model]\nradius = 1e-3\ncell_size = 0.02\n");
+        let t = TargetsFile::parse(&with_cell, Path::new("t.toml")).unwrap();
+        // 0.634 · 8e-6 / (4/3 π 1e-9) = 1211.
+        assert_eq!(t.particles(), 1211);
+    }
+
+    #[test]
+    fn bad_values_name_their_key() {
+        let cases = [
+            (
+                BASE.replace("value = 0.2", "value = 0.7"),
+                "targets.poisson.value",
+            ),
+            (
+                BASE.replace("value = 35e6", "value = 1e6"),
+                "compressive_strength",
+            ),
+            (
+                BASE.replace("fracture_energy = { value = 100, tolerance = 0.1 }", ""),
+                "targets.fracture_energy",
+            ),
+            (
+                format!("{BASE}[model]\nparticles = 20\n"),
+                "model.particles",
+            ),
+            (format!("{BASE}[model]\nseeds = [1, 1]\n"), "model.seeds"),
+            (format!("{BASE}[model]\ncolour = 1\n"), "colour"),
+            (
+                format!("{BASE}[calibration]\nsteps_per_unit_strain = 10\n"),
+                "calibration.steps_per_unit_strain",
+            ),
+            (
+                format!("{BASE}softening_strain = {{ value = 4e-4 }}\n"),
+                "targets.softening_strain",
+            ),
+        ];
+        for (text, key) in cases {
+            let e = TargetsFile::parse(&text, Path::new("t.toml"))
+                .expect_err(key)
+                .to_string();
+            assert!(e.contains(key), "{e} should name {key}");
+        }
+    }
+}

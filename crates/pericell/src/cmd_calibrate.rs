@@ -1,0 +1,72 @@
+//! `pericell calibrate`: from macroscopic targets (TOML) to the six bond
+//! parameters, with `DIR/calibrated.toml`, `DIR/report.html` and
+//! `DIR/calibration.json`.
+
+use crate::progress;
+use pericell_studies::calibrate::{
+    report::achieved_rows, run_calibration, CalibrateOptions, TargetsFile,
+};
+use std::path::PathBuf;
+
+#[derive(clap::Args, Debug)]
+pub struct CalibrateArgs {
+    /// Targets file (TOML; see README "Calibration targets").
+    targets: PathBuf,
+    /// Output folder.
+    #[arg(long)]
+    out: PathBuf,
+    /// Continue an interrupted calibration in --out from its log.
+    #[arg(long)]
+    resume: bool,
+    /// Print the summary as one JSON object on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(a: CalibrateArgs) -> anyhow::Result<()> {
+    let t = TargetsFile::load(&a.targets)?;
+    let pb = progress::spinner("calibrate");
+    let opts = CalibrateOptions {
+        resume: a.resume,
+        interrupt_after: None,
+    };
+    let out = run_calibration(&t, &a.out, &opts, &mut |m| pb.set_message(m.to_string()))?;
+    pb.finish_and_clear();
+    let s = &out.summary;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(s)?);
+        return Ok(());
+    }
+    println!(
+        "{:<22} {:<22} {:<22} {:<26} status",
+        "quantity", "target", "calibration packing", "mean ± std (seeds)"
+    );
+    for r in achieved_rows(s) {
+        println!(
+            "{:<22} {:<22} {:<22} {:<26} {}",
+            r[0], r[1], r[2], r[3], r[4]
+        );
+    }
+    for l in &s.limits {
+        println!("limit: {}: {}", l.quantity, l.reason);
+    }
+    let p = &s.parameters;
+    println!(
+        "parameters  E_b {:.4e} Pa, G_b {:.4e} Pa (α {:.4}), ε0 {:.4e}, εf {:.4e}, c0 {:.4e} Pa, φ {:.2}°",
+        p.young_bond, p.shear_bond, p.shear_ratio, p.eps0, p.epsf, p.cohesion, p.friction_angle
+    );
+    println!(
+        "orientation tension {}°, compression {}°",
+        s.orientation.tension, s.orientation.compression
+    );
+    println!(
+        "evaluations {} ({} cell simulations), {:.1} s{}",
+        s.evaluations,
+        s.cell_runs,
+        s.seconds,
+        if s.converged { "" } else { ", NOT converged" }
+    );
+    println!("report      {}", a.out.join("report.html").display());
+    println!("model       {}", a.out.join("calibrated.toml").display());
+    Ok(())
+}
