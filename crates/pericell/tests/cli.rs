@@ -155,6 +155,7 @@ fn every_command_has_help() {
         vec!["--help"],
         vec!["pack", "--help"],
         vec!["inspect", "--help"],
+        vec!["calibrate", "--help"],
     ] {
         let out = pericell().args(&cmd).output().unwrap();
         assert!(out.status.success());
@@ -366,4 +367,88 @@ fn elastic_and_packing_studies_run_from_the_cli() {
         .unwrap();
     let v = json(&out);
     assert_eq!(v["rows"].as_array().unwrap().len(), 2);
+}
+
+#[test]
+fn calibrate_runs_small_targets_and_rejects_bad_ones() {
+    let d = tmp("calibrate");
+    let good = d.join("targets.toml");
+    std::fs::write(
+        &good,
+        r#"version = 1
+[targets]
+young = { value = 30e9 }
+poisson = { value = 0.2 }
+tensile_strength = { value = 3e6 }
+compressive_strength = { value = 25e6 }
+fracture_energy = { value = 30 }
+[model]
+radius = 2e-3
+particles = 200
+seeds = [1]
+[calibration]
+orientations = [0]
+steps_per_unit_strain = 2e6
+max_evaluations = 3
+envelope_paths = 0
+recheck_orientation = false
+"#,
+    )
+    .unwrap();
+    let out_dir = d.join("out");
+    let out = pericell()
+        .arg("calibrate")
+        .arg(&good)
+        .arg("--out")
+        .arg(&out_dir)
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v = json(&out);
+    for k in [
+        "parameters",
+        "achieved",
+        "targets",
+        "evaluations",
+        "seconds",
+    ] {
+        assert!(v.get(k).is_some(), "{k}");
+    }
+    assert!(out_dir.join("calibrated.toml").is_file());
+    assert!(out_dir.join("report.html").is_file());
+    // The same folder again without --resume is refused.
+    let again = pericell()
+        .arg("calibrate")
+        .arg(&good)
+        .arg("--out")
+        .arg(&out_dir)
+        .output()
+        .unwrap();
+    assert!(!again.status.success());
+    assert!(String::from_utf8_lossy(&again.stderr).contains("--resume"));
+
+    let bad = d.join("bad.toml");
+    let text = std::fs::read_to_string(&good)
+        .unwrap()
+        .replace("value = 0.2", "value = 0.6");
+    std::fs::write(&bad, text).unwrap();
+    let out = pericell()
+        .arg("calibrate")
+        .arg(&bad)
+        .arg("--out")
+        .arg(d.join("bad-out"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.starts_with("error: ") && err.contains("targets.poisson.value"),
+        "{err}"
+    );
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
 }
