@@ -15,14 +15,20 @@
 //!    `calibration.orientations`. The most brittle angle of each (least
 //!    dissipated energy up to the post-peak stop, as in the orientation
 //!    study) is used from then on.
-//! 4. **Tension.** (ε0, εf) for (f_t, softening) by [`optimize::broyden`] in
-//!    the variables (ln ε0, ln(εf/ε0 − 1)) with residuals ln(y/y*).
-//! 5. **Compression.** c0 (and φ when f_bc/f_c is a target) for f_c by the
-//!    same solver in (ln(c0/(E_b ε0)), φ/30°), tension parameters fixed.
-//! 6. **Joint.** Tension, compression (and biaxial) together: if a target is
-//!    still out of its tolerance, [`optimize::nelder_mead`] on all inelastic
-//!    variables minimizes `M = Σ w (r/tol)²` until every target is within
-//!    tolerance, the simplex stalls, or `max_evaluations` is used up.
+//! 4. **Tension.** εf for the softening target by [`optimize::broyden`]
+//!    (the secant method) in ln(εf/ε0 − 1); after each run ε0, εf and c0 are
+//!    scaled together so that f_t is on target. The scaling is exact because
+//!    the bond law is homogeneous of degree one in (strain, ε0, εf, c0/E_b):
+//!    stresses scale with the factor, energies with its square, ratios stay.
+//! 5. **Compression.** c0 (and φ when f_bc/f_c is a target) for f_c/f_t by
+//!    the same solver in ln(c0/(E_b ε0)) (and φ/30°), with the same scaling
+//!    for f_t, then the tension fit again at the new c0 (f_t depends on c0);
+//!    up to three such cycles, until one compression evaluation has every
+//!    reachable target within tolerance.
+//! 6. **Joint.** If a target is still out of its tolerance,
+//!    [`optimize::nelder_mead`] on all inelastic variables minimizes
+//!    `M = Σ w (r/tol)²` until every reachable target is within tolerance,
+//!    the simplex stalls, or `max_evaluations` is used up.
 //! 7. **Uncertainty.** The final parameters on every seed: mean and standard
 //!    deviation of each response.
 //! 8. **Re-check** of the most brittle orientation with the final
@@ -1122,11 +1128,34 @@ pub fn run_calibration(
     if want_biaxial {
         comp_cells.push((CellKind::Biaxial, seed0, theta_c));
     }
-    {
-        let (rec, _) = cal.evaluate("compression", &p, &comp_cells)?;
+    // Cycles of compression and tension fits (block Gauss–Seidel: f_t
+    // depends on c0, f_c/f_t hardly on εf), until a compression evaluation
+    // finds every reachable target within tolerance.
+    let mut staged_ok = false;
+    let mut comp_jac: Option<Vec<f64>> = None;
+    for cycle in 0..3 {
+        let cells_first: Vec<(CellKind, u64, f64)> = comp_cells
+            .iter()
+            .copied()
+            .filter(|c| c.0 != CellKind::Biaxial || !cal.infeasible.contains(&Quantity::Biaxial))
+            .collect();
+        let (rec, _) = cal.evaluate("compression", &p, &cells_first)?;
         used += 1;
         let mut evals = 1;
-        if want_biaxial && rec.responses.biaxial_peak == Some(false) {
+        let all = cal.active();
+        if cal.misfit(&rec.responses, &all).1 {
+            staged_ok = true;
+            stages.push(StageSummary {
+                name: "compression".into(),
+                evaluations: 1,
+                end: Some(SearchEnd::Converged),
+            });
+            break;
+        }
+        if cal.infeasible.contains(&Quantity::Compressive) || used >= budget {
+            break;
+        }
+        if cycle == 0 && want_biaxial && rec.responses.biaxial_peak == Some(false) {
             let lb = rec.responses.biaxial_ratio.unwrap_or(0.0);
             let (v, tol, _) = cal.target(Quantity::Biaxial).expect("target");
             if lb > v * (1.0 + tol) {
@@ -1165,10 +1194,12 @@ pub fn run_calibration(
         let (e0, d0) = scaled_eval(&cal, &rec.responses, &qs, &shape);
         // f_c/f_t grows slowly with c0 (a few % per e-fold at I_r = 1.5);
         // f_bc/f_c follows φ.
-        let jac = if fit_phi {
-            DMatrix::from_row_slice(2, 2, &[0.05, -0.1, 0.0, 0.3])
-        } else {
-            DMatrix::from_row_slice(1, 1, &[0.05])
+        let jac = match &comp_jac {
+            Some(j) if j.len() == shape.len() * shape.len() => {
+                DMatrix::from_row_slice(shape.len(), shape.len(), j)
+            }
+            _ if fit_phi => DMatrix::from_row_slice(2, 2, &[0.05, -0.1, 0.0, 0.3]),
+            _ => DMatrix::from_row_slice(1, 1, &[0.05]),
         };
         let xs = to_vars(&p);
         let x0: Vec<f64> = vars.iter().map(|&v| xs[v]).collect();
@@ -1196,6 +1227,7 @@ pub fn run_calibration(
         })?;
         used += res.evaluations;
         evals += res.evaluations;
+        comp_jac = Some(res.jacobian.clone());
         let best_shift = shifts.iter().find(|s| s.0 == res.x).map_or(shift, |s| s.1);
         p = from_vars(&base, &place(&res.x, xs[0] + best_shift));
         stages.push(StageSummary {
@@ -1243,10 +1275,10 @@ pub fn run_calibration(
                 cal.infeasible.push(*q);
             }
         }
-    }
-
-    // Tension again at the new cohesion (it also carries part of f_t).
-    if !cal.infeasible.contains(&Quantity::Softening) {
+        // Tension again at the new cohesion (it also carries part of f_t).
+        if cal.infeasible.contains(&Quantity::Softening) {
+            continue;
+        }
         let max = 6.min(budget.saturating_sub(used));
         let (q, res) = cal.fit_tension("tension-refit", &p, &tension_cells, slope_soft, max)?;
         used += res.evaluations + 1;
@@ -1268,7 +1300,9 @@ pub fn run_calibration(
     {
         let qs = cal.active();
         let (rec, _) = cal.evaluate("joint", &p, &joint_cells)?;
-        used += 1;
+        if !staged_ok {
+            used += 1;
+        }
         let (m, ok) = cal.misfit(&rec.responses, &qs);
         let e0 = Evaluation {
             residual: vec![],
