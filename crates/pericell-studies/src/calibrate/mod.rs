@@ -1217,7 +1217,7 @@ pub fn run_calibration(
             x
         };
         let max = 5.min(budget.saturating_sub(used));
-        let res = broyden(&x0, e0, &jac, &lo, &hi, 1.5, max, &mut |v: &[f64]| {
+        let res = broyden(&x0, e0, &jac, &lo, &hi, 0.7, max, &mut |v: &[f64]| {
             let q = from_vars(&base, &place(v, xs[0] + shift));
             let (rec, _) = cal.evaluate("compression", &q, &cells_now)?;
             let (e, d) = scaled_eval(&cal, &rec.responses, &qs, &shape);

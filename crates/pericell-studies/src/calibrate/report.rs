@@ -462,9 +462,26 @@ pub(super) fn write_outputs(
             h,
             " Re-checked with the final parameters: tension {rt}°, compression {rc}°{}.",
             if rt == o.tension && rc == o.compression {
-                " (unchanged)"
+                " (unchanged)".to_string()
             } else {
-                " — <b class=\"bad\">changed</b>; the calibration holds at the first choice"
+                let spread = |f: &dyn Fn(&(f64, Option<f64>, Option<f64>)) -> Option<f64>| {
+                    let v: Vec<f64> = o.recheck_peaks.iter().filter_map(f).collect();
+                    let (lo, hi) = v
+                        .iter()
+                        .fold((f64::MAX, f64::MIN), |(a, b), x| (a.min(*x), b.max(*x)));
+                    if v.is_empty() {
+                        0.0
+                    } else {
+                        100.0 * (hi - lo) / lo
+                    }
+                };
+                format!(
+                    " — <b class=\"bad\">changed</b>; the calibration holds at the first \
+                     choice. The peaks differ by {:.1} % (tension) and {:.1} % (compression) \
+                     over the angles: compare with the scatter over seeds above",
+                    spread(&|r| r.1),
+                    spread(&|r| r.2)
+                )
             }
         );
         h.push_str("</p>\n<table>\n<tr><th>angle</th><th>f_t</th><th>f_c</th></tr>\n");
@@ -531,9 +548,11 @@ pub(super) fn write_outputs(
             r.parameters.friction_angle,
             q.tensile_strength
                 .map_or("—".into(), |v| format!("{:.3}", v / 1e6)),
-            q.fracture_energy
-                .or(q.softening_strain)
-                .map_or("—".into(), |v| format!("{v:.4e}")),
+            match (q.fracture_energy, q.softening_strain) {
+                (Some(g), _) => format!("{g:.1} J/m²"),
+                (None, Some(e)) => format!("{e:.4e}"),
+                _ => "—".into(),
+            },
             q.compressive_strength
                 .map_or("—".into(), |v| format!("{:.3}", v / 1e6)),
             r.misfit,
