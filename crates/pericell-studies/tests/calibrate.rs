@@ -74,6 +74,7 @@ fn round_trip_recovers_responses_and_resume_equals_an_uninterrupted_run() {
     .unwrap();
     let sb = &rb.summary;
     assert!(sb.converged, "{:#?}", sb.achieved);
+    assert!(sb.limits.is_empty(), "reachable targets: {:?}", sb.limits);
     for (k, t) in &sb.targets {
         let v = sb.achieved[k].calibration_packing.unwrap();
         let err = if k == "poisson" {

@@ -625,6 +625,7 @@ impl Calibrator<'_> {
             &[HI[1]],
             1.0,
             max,
+            true,
             &mut |v: &[f64]| {
                 let q = from_vars(p, &[xs[0] + shift, v[0], xs[2], xs[3]]);
                 let (rec, _) = self.evaluate(stage, &q, cells)?;
@@ -643,7 +644,7 @@ impl Calibrator<'_> {
 
     /// A limit when the tension fit could not reach the softening target.
     fn softening_limit(&mut self, res: &optimize::SearchResult) -> Option<Limit> {
-        if res.end != SearchEnd::NoProgress || res.best.good_enough {
+        if res.end != SearchEnd::AtBound || res.best.good_enough {
             return None;
         }
         let (v, tol, _) = self.target(Quantity::Softening)?;
@@ -1217,14 +1218,24 @@ pub fn run_calibration(
             x
         };
         let max = 5.min(budget.saturating_sub(used));
-        let res = broyden(&x0, e0, &jac, &lo, &hi, 0.7, max, &mut |v: &[f64]| {
-            let q = from_vars(&base, &place(v, xs[0] + shift));
-            let (rec, _) = cal.evaluate("compression", &q, &cells_now)?;
-            let (e, d) = scaled_eval(&cal, &rec.responses, &qs, &shape);
-            shift += d;
-            shifts.push((v.to_vec(), shift));
-            Ok::<_, RunError>(e)
-        })?;
+        let res = broyden(
+            &x0,
+            e0,
+            &jac,
+            &lo,
+            &hi,
+            0.7,
+            max,
+            false,
+            &mut |v: &[f64]| {
+                let q = from_vars(&base, &place(v, xs[0] + shift));
+                let (rec, _) = cal.evaluate("compression", &q, &cells_now)?;
+                let (e, d) = scaled_eval(&cal, &rec.responses, &qs, &shape);
+                shift += d;
+                shifts.push((v.to_vec(), shift));
+                Ok::<_, RunError>(e)
+            },
+        )?;
         used += res.evaluations;
         evals += res.evaluations;
         comp_jac = Some(res.jacobian.clone());

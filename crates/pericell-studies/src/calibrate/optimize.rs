@@ -36,9 +36,11 @@ pub enum SearchEnd {
     Converged,
     /// The evaluation budget was used up.
     Budget,
-    /// Steps or the simplex became too small to change anything, or a step
-    /// ran into the box and stayed there.
+    /// Steps or the simplex became too small to change anything, or three
+    /// evaluations in a row did not improve.
     NoProgress,
+    /// The step ran into the box and stayed there: the root lies beyond it.
+    AtBound,
 }
 
 /// The best point a search found.
@@ -70,7 +72,10 @@ fn row_major(m: &DMatrix<f64>) -> Vec<f64> {
 
 /// Solve `r(x) = 0` from `x0`, whose evaluation `e0` is known, with the
 /// starting Jacobian `jac0` (row i: ∂r_i/∂x). At most `max_evals` new
-/// evaluations.
+/// evaluations. With `keep_sign`, the diagonal of the Jacobian keeps the sign
+/// of `jac0`'s and at least a fifth of its size (a safeguarded secant, for
+/// responses known to grow with their variable: a flat or noisy stretch must
+/// not send the search backwards).
 #[allow(clippy::too_many_arguments)]
 pub fn broyden<E>(
     x0: &[f64],
@@ -80,6 +85,7 @@ pub fn broyden<E>(
     hi: &[f64],
     max_step: f64,
     max_evals: usize,
+    keep_sign: bool,
     eval: &mut dyn FnMut(&[f64]) -> Result<Evaluation, E>,
 ) -> Result<SearchResult, E> {
     let n = x0.len();
@@ -115,7 +121,7 @@ pub fn broyden<E>(
         let dx = &xn - &x;
         if dx.amax() < 1e-9 {
             // Pinned at the box: the target lies beyond it.
-            best.end = SearchEnd::NoProgress;
+            best.end = SearchEnd::AtBound;
             best.evaluations = k;
             return Ok(best);
         }
@@ -140,6 +146,14 @@ pub fn broyden<E>(
         let dr = &rn - &r;
         let denom = dx.dot(&dx);
         jac += (&dr - &jac * &dx) * dx.transpose() / denom;
+        if keep_sign {
+            for i in 0..n {
+                let j0 = jac0[(i, i)];
+                if jac[(i, i)] * j0.signum() < 0.2 * j0.abs() {
+                    jac[(i, i)] = 0.2 * j0;
+                }
+            }
+        }
         best.jacobian = row_major(&jac);
         x = xn;
         r = rn;
@@ -300,6 +314,7 @@ mod tests {
             &[5.0, 5.0],
             0.5,
             30,
+            false,
             &mut |x| {
                 count += 1;
                 Ok(square(f(x), 1e-8))
@@ -324,11 +339,42 @@ mod tests {
             &[2.0],
             1.0,
             20,
+            false,
             &mut |x| Ok(square(vec![x[0] - 3.0], 1e-6)),
         )
         .unwrap();
-        assert_eq!(r.end, SearchEnd::NoProgress);
+        assert_eq!(r.end, SearchEnd::AtBound);
         assert_eq!(r.x, vec![2.0]);
+    }
+
+    #[test]
+    fn safeguarded_secant_crosses_a_flat_stretch() {
+        // r = x − 2 except flat on [0.5, 1.5]: a plain secant stalls there.
+        let f = |x: f64| {
+            if (0.5..1.5).contains(&x) {
+                -1.0
+            } else {
+                x - 2.0
+            }
+        };
+        let jac = DMatrix::from_row_slice(1, 1, &[1.0]);
+        let run = |keep: bool| {
+            broyden::<Infallible>(
+                &[0.0],
+                square(vec![f(0.0)], 1e-6),
+                &jac,
+                &[-5.0],
+                &[5.0],
+                0.7,
+                30,
+                keep,
+                &mut |x| Ok(square(vec![f(x[0])], 1e-6)),
+            )
+            .unwrap()
+        };
+        let r = run(true);
+        assert_eq!(r.end, SearchEnd::Converged, "{r:?}");
+        assert!((r.x[0] - 2.0).abs() < 1e-6);
     }
 
     #[test]
