@@ -232,6 +232,9 @@ pub(super) fn calibrated_toml(t: &TargetsFile, s: &CalibrationSummary) -> String
     h
 }
 
+/// Angle, tension peak, compression peak.
+type AnglePeaks = (f64, Option<f64>, Option<f64>);
+
 fn fmt_value(key: &str, v: Option<f64>) -> String {
     match v {
         None => "—".into(),
@@ -464,7 +467,7 @@ pub(super) fn write_outputs(
             if rt == o.tension && rc == o.compression {
                 " (unchanged)".to_string()
             } else {
-                let spread = |f: &dyn Fn(&(f64, Option<f64>, Option<f64>)) -> Option<f64>| {
+                let spread = |f: &dyn Fn(&AnglePeaks) -> Option<f64>| {
                     let v: Vec<f64> = o.recheck_peaks.iter().filter_map(f).collect();
                     let (lo, hi) = v
                         .iter()
