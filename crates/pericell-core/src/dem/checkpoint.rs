@@ -98,18 +98,22 @@ impl<L: BondLaw> Engine<L> {
                 c.dt
             )));
         }
+        let mut bonds = c.bonds;
+        for b in &mut bonds {
+            b.refresh();
+        }
         let mut particles = c.particles;
         particles.set_density(c.params.density);
         Ok(Self {
             law: c.law,
             params: c.params,
             cell: c.cell,
-            adjacency: Adjacency::build(n, &c.bonds),
+            adjacency: Adjacency::build(n, &bonds),
             scratch: Scratch {
-                bond_out: vec![BondOut::default(); c.bonds.len()],
+                bond_out: vec![BondOut::default(); bonds.len()],
             },
             particles,
-            bonds: c.bonds,
+            bonds,
             states: c.states,
             dt: c.dt,
             energies: c.energies,

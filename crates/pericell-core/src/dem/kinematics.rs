@@ -12,7 +12,10 @@
 //! magnitude. A rigid motion of a pair thus gives no strain.
 
 use super::state::{BondData, BondOut};
-use crate::{law::BondLaw, Mat3, Vec3};
+use crate::{
+    law::{BondLaw, BondResponse},
+    Mat3, Vec3,
+};
 
 /// Sums of one chunk of bonds.
 #[derive(Debug, Clone, Copy, Default)]
@@ -92,9 +95,29 @@ pub(crate) fn carry_shear(u: Vec3, n_old: &Vec3, n_new: &Vec3, twist: f64) -> Ve
     r
 }
 
+/// Bonds per batch of the phased bond pass. Each phase is a short loop
+/// over the batch, so the out-of-order core overlaps many bonds' long
+/// dependency chains (square roots, divisions) instead of one or two.
+const BATCH: usize = 32;
+
+/// Per-bond values handed from one phase of the bond pass to the next.
+#[derive(Debug, Clone, Copy, Default)]
+struct Lane {
+    l: Vec3,
+    inv_len: f64,
+    len: f64,
+    n: Vec3,
+    eps_n: f64,
+    shear: Vec3,
+}
+
 /// Updates one chunk of bonds at the cell `h`, writing forces into `out`.
 /// `dt` is the time over which the stored `ω` rotated the particles into
 /// the current configuration.
+///
+/// The work is split into phases over batches of [`BATCH`] bonds
+/// (kinematics, shear carry, law, forces); every bond sees exactly the
+/// operations of the one-loop form, and the sums run in bond order.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn bond_chunk<L: BondLaw>(
     law: &L,
@@ -108,47 +131,80 @@ pub(crate) fn bond_chunk<L: BondLaw>(
 ) -> BondPartial {
     let mut p = BondPartial::empty();
     let prep = law.prepare();
-    for ((b, st), o) in bonds.iter_mut().zip(states.iter_mut()).zip(out.iter_mut()) {
-        let (i, j) = (b.i as usize, b.j as usize);
-        let l = h * (s[j] - s[i] + b.shift);
-        // One division per reciprocal, reused (divisions dominate otherwise).
-        let len = l.norm();
-        let n = l * (1.0 / len);
-        let inv_l0 = 1.0 / b.l0;
-        let eps_n = (len - b.l0) * inv_l0;
-        let old = b.branch;
-        let n_old = old * (1.0 / old.norm());
-        let wsum = w[i] + w[j];
-        let mut shear = carry_shear(b.shear, &n_old, &n, 0.5 * wsum.dot(&n) * dt);
-        let dl = l - old;
-        let du = dl - wsum.cross(&(l + old)) * (0.25 * dt);
-        shear += (du - n * n.dot(&du)) * inv_l0;
-        let r = law.update_prepared(&prep, st, eps_n, &mut shear);
-        let f = (n * r.normal + r.shear) * b.area;
-        let torque = (0.5 * l).cross(&f);
-        b.branch = l;
-        b.shear = shear;
-        *o = BondOut { force: f, torque };
-        let vol = b.area * b.l0;
-        p.virial[0] += f.x * l.x;
-        p.virial[1] += f.y * l.y;
-        p.virial[2] += f.z * l.z;
-        p.virial[3] += 0.5 * (f.y * l.z + f.z * l.y);
-        p.virial[4] += 0.5 * (f.z * l.x + f.x * l.z);
-        p.virial[5] += 0.5 * (f.x * l.y + f.y * l.x);
-        p.stored += r.stored * vol;
-        p.damage += r.damage_dissipation * vol;
-        p.plastic += r.plastic_dissipation * vol;
-        let fm = f.norm();
-        p.force_sum += fm;
-        p.finite &= fm.is_finite();
-        p.max_length = p.max_length.max(len);
-        let om = law.damage(st);
-        let intact = om <= 0.0;
-        let broken = !intact && om >= 1.0;
-        p.intact += intact as u64;
-        p.broken += broken as u64;
-        p.damaged += (!intact && !broken) as u64;
+    let mut lanes = [Lane::default(); BATCH];
+    let mut resp = [BondResponse::default(); BATCH];
+    for ((bb, sb), ob) in bonds
+        .chunks_mut(BATCH)
+        .zip(states.chunks_mut(BATCH))
+        .zip(out.chunks_mut(BATCH))
+    {
+        // 1. Branch, length, normal, normal strain.
+        for (b, x) in bb.iter().zip(lanes.iter_mut()) {
+            let (i, j) = (b.i as usize, b.j as usize);
+            let l = h * (s[j] - s[i] + b.shift);
+            // One division per reciprocal, reused (divisions dominate otherwise).
+            let len = l.norm();
+            let inv_len = 1.0 / len;
+            x.l = l;
+            x.len = len;
+            x.inv_len = inv_len;
+            x.n = l * inv_len;
+            x.eps_n = (len - b.l0) * b.inv_l0;
+        }
+        // 2. Shear: carried with the frame, plus this step's increment.
+        for (b, x) in bb.iter().zip(lanes.iter_mut()) {
+            let (i, j) = (b.i as usize, b.j as usize);
+            let (l, n) = (x.l, x.n);
+            let old = b.branch;
+            // `b.inv_len` is `1/|old|`, stored by the last update.
+            let n_old = old * b.inv_len;
+            let wsum = w[i] + w[j];
+            let mut shear = carry_shear(b.shear, &n_old, &n, 0.5 * wsum.dot(&n) * dt);
+            let dl = l - old;
+            let du = dl - wsum.cross(&(l + old)) * (0.25 * dt);
+            shear += (du - n * n.dot(&du)) * b.inv_l0;
+            x.shear = shear;
+        }
+        // 3. The law.
+        for ((x, st), r) in lanes.iter_mut().zip(sb.iter_mut()).zip(resp.iter_mut()) {
+            *r = law.update_prepared(&prep, st, x.eps_n, &mut x.shear);
+        }
+        // 4. Forces, torques, new history and the sums, in bond order.
+        for ((((b, st), o), x), r) in bb
+            .iter_mut()
+            .zip(sb.iter())
+            .zip(ob.iter_mut())
+            .zip(lanes.iter())
+            .zip(resp.iter())
+        {
+            let (l, n) = (x.l, x.n);
+            let f = (n * r.normal + r.shear) * b.area;
+            let torque = (0.5 * l).cross(&f);
+            b.branch = l;
+            b.inv_len = x.inv_len;
+            b.shear = x.shear;
+            *o = BondOut { force: f, torque };
+            let vol = b.area * b.l0;
+            p.virial[0] += f.x * l.x;
+            p.virial[1] += f.y * l.y;
+            p.virial[2] += f.z * l.z;
+            p.virial[3] += 0.5 * (f.y * l.z + f.z * l.y);
+            p.virial[4] += 0.5 * (f.z * l.x + f.x * l.z);
+            p.virial[5] += 0.5 * (f.x * l.y + f.y * l.x);
+            p.stored += r.stored * vol;
+            p.damage += r.damage_dissipation * vol;
+            p.plastic += r.plastic_dissipation * vol;
+            let fm = f.norm();
+            p.force_sum += fm;
+            p.finite &= fm.is_finite();
+            p.max_length = p.max_length.max(x.len);
+            let om = law.damage(st);
+            let intact = om <= 0.0;
+            let broken = !intact && om >= 1.0;
+            p.intact += intact as u64;
+            p.broken += broken as u64;
+            p.damaged += (!intact && !broken) as u64;
+        }
     }
     p
 }
