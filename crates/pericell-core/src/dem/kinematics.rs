@@ -11,7 +11,10 @@
 //! about `n`, then re-projection on the tangent plane keeping its
 //! magnitude. A rigid motion of a pair thus gives no strain.
 
-use super::state::{BondData, BondOut};
+use super::{
+    pair::{M3x2, F2, V2},
+    state::{BondData, BondOut},
+};
 use crate::{
     law::{BondLaw, BondResponse},
     Mat3, Vec3,
@@ -67,6 +70,7 @@ impl BondPartial {
 /// Carries the elastic shear strain `u` (⊥ `n_old`) to the frame of
 /// `n_new`, twisted by `twist` radians about `n_new`, keeping its magnitude.
 #[inline]
+#[cfg(test)]
 pub(crate) fn carry_shear(u: Vec3, n_old: &Vec3, n_new: &Vec3, twist: f64) -> Vec3 {
     let mag2 = u.norm_squared();
     if mag2 == 0.0 {
@@ -95,20 +99,67 @@ pub(crate) fn carry_shear(u: Vec3, n_old: &Vec3, n_new: &Vec3, twist: f64) -> Ve
     r
 }
 
-/// Bonds per batch of the phased bond pass. Each phase is a short loop
-/// over the batch, so the out-of-order core overlaps many bonds' long
+/// Bonds per batch of the phased bond pass (even). Each phase is a short
+/// loop over the batch, so the out-of-order core overlaps many bonds' long
 /// dependency chains (square roots, divisions) instead of one or two.
 const BATCH: usize = 32;
 
-/// Per-bond values handed from one phase of the bond pass to the next.
+/// Two bonds' values handed from one phase of the bond pass to the next.
 #[derive(Debug, Clone, Copy, Default)]
-struct Lane {
-    l: Vec3,
-    inv_len: f64,
-    len: f64,
-    n: Vec3,
-    eps_n: f64,
-    shear: Vec3,
+struct Pair {
+    l: V2,
+    n: V2,
+    len: F2,
+    inv_len: F2,
+    eps_n: F2,
+    shear: V2,
+    normal: F2,
+    stress_t: V2,
+}
+
+/// Bonds `2k`, `2k+1` of a batch, the last one doubled for an odd batch
+/// (its second lane is computed and dropped).
+#[inline(always)]
+fn pair_of<T>(b: &[T], k: usize) -> (&T, &T) {
+    let a = &b[2 * k];
+    (a, b.get(2 * k + 1).unwrap_or(a))
+}
+
+/// `sin, cos` of a twist angle as in [`carry_shear`].
+#[inline]
+fn twist_sin_cos(t: f64) -> (f64, f64) {
+    if t.abs() < 1e-3 {
+        (t, 1.0 - 0.5 * t * t)
+    } else {
+        t.sin_cos()
+    }
+}
+
+/// [`carry_shear`] for two bonds (bitwise the same per lane).
+#[inline(always)]
+fn carry_shear2(u: V2, n_old: &V2, n_new: &V2, twist: F2) -> V2 {
+    let mag2 = u.dot(&u);
+    let c = n_old.cross(n_new);
+    let d = n_old.dot(n_new);
+    let cu = c.cross(&u);
+    let mut r = u + cu + c.cross(&cu).scale(F2::splat(1.0) / (F2::splat(1.0) + d));
+    let t = twist.0;
+    let (sn, cs) = if t[0].abs() < 1e-3 && t[1].abs() < 1e-3 {
+        let half = F2::splat(0.5);
+        (twist, F2::splat(1.0) - half * twist * twist)
+    } else {
+        let (s0, c0) = twist_sin_cos(t[0]);
+        let (s1, c1) = twist_sin_cos(t[1]);
+        (F2::new(s0, s1), F2::new(c0, c1))
+    };
+    let zero = F2::splat(0.0);
+    let twisted = r.scale(cs) + n_new.cross(&r).scale(sn);
+    let turn = [t[0] != 0.0, t[1] != 0.0];
+    r = V2::select(turn, twisted, r);
+    r = r - n_new.scale(n_new.dot(&r));
+    let m2 = r.dot(&r);
+    r = V2::select(m2.gt(zero), r.scale((mag2 / m2).sqrt()), r);
+    V2::select(mag2.eq(zero), u, r)
 }
 
 /// Updates one chunk of bonds at the cell `h`, writing forces into `out`.
@@ -116,8 +167,9 @@ struct Lane {
 /// the current configuration.
 ///
 /// The work is split into phases over batches of [`BATCH`] bonds
-/// (kinematics, shear carry, law, forces); every bond sees exactly the
-/// operations of the one-loop form, and the sums run in bond order.
+/// (kinematics, shear carry, law, forces), the arithmetic two bonds at a
+/// time; every bond sees exactly the operations of the one-bond form
+/// (see the `reference` test), and the sums run in bond order.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn bond_chunk<L: BondLaw>(
     law: &L,
@@ -131,73 +183,55 @@ pub(crate) fn bond_chunk<L: BondLaw>(
 ) -> BondPartial {
     let mut p = BondPartial::empty();
     let prep = law.prepare();
-    let mut lanes = [Lane::default(); BATCH];
+    let h2 = M3x2::new(h);
+    let (quarter_dt, dt2, half) = (F2::splat(0.25 * dt), F2::splat(dt), F2::splat(0.5));
+    let mut pairs = [Pair::default(); BATCH / 2];
     let mut resp = [BondResponse::default(); BATCH];
     for ((bb, sb), ob) in bonds
         .chunks_mut(BATCH)
         .zip(states.chunks_mut(BATCH))
         .zip(out.chunks_mut(BATCH))
     {
+        let np = bb.len().div_ceil(2);
         // 1. Branch, length, normal, normal strain.
-        for (b, x) in bb.iter().zip(lanes.iter_mut()) {
-            let (i, j) = (b.i as usize, b.j as usize);
-            let l = h * (s[j] - s[i] + b.shift);
-            // One division per reciprocal, reused (divisions dominate otherwise).
-            let len = l.norm();
-            let inv_len = 1.0 / len;
+        for (k, x) in pairs[..np].iter_mut().enumerate() {
+            let (a, b) = pair_of(bb, k);
+            let sj = V2::new(&s[a.j as usize], &s[b.j as usize]);
+            let si = V2::new(&s[a.i as usize], &s[b.i as usize]);
+            let l = h2.mul(&(sj - si + V2::new(&a.shift, &b.shift)));
+            let len = l.dot(&l).sqrt();
+            let inv_len = F2::splat(1.0) / len;
             x.l = l;
             x.len = len;
             x.inv_len = inv_len;
-            x.n = l * inv_len;
-            x.eps_n = (len - b.l0) * b.inv_l0;
+            x.n = l.scale(inv_len);
+            x.eps_n = (len - F2::new(a.l0, b.l0)) * F2::new(a.inv_l0, b.inv_l0);
         }
         // 2. Shear: carried with the frame, plus this step's increment.
-        for (b, x) in bb.iter().zip(lanes.iter_mut()) {
-            let (i, j) = (b.i as usize, b.j as usize);
+        for (k, x) in pairs[..np].iter_mut().enumerate() {
+            let (a, b) = pair_of(bb, k);
             let (l, n) = (x.l, x.n);
-            let old = b.branch;
-            // `b.inv_len` is `1/|old|`, stored by the last update.
-            let n_old = old * b.inv_len;
-            let wsum = w[i] + w[j];
-            let mut shear = carry_shear(b.shear, &n_old, &n, 0.5 * wsum.dot(&n) * dt);
+            let old = V2::new(&a.branch, &b.branch);
+            // `inv_len` is `1/|old|`, stored by the last update.
+            let n_old = old.scale(F2::new(a.inv_len, b.inv_len));
+            let wsum = V2::new(&w[a.i as usize], &w[b.i as usize])
+                + V2::new(&w[a.j as usize], &w[b.j as usize]);
+            let twist = half * wsum.dot(&n) * dt2;
+            let mut shear = carry_shear2(V2::new(&a.shear, &b.shear), &n_old, &n, twist);
             let dl = l - old;
-            let du = dl - wsum.cross(&(l + old)) * (0.25 * dt);
-            shear += (du - n * n.dot(&du)) * b.inv_l0;
+            let du = dl - wsum.cross(&(l + old)).scale(quarter_dt);
+            shear = shear + (du - n.scale(n.dot(&du))).scale(F2::new(a.inv_l0, b.inv_l0));
             x.shear = shear;
         }
-        // 3. The law.
-        for ((x, st), r) in lanes.iter_mut().zip(sb.iter_mut()).zip(resp.iter_mut()) {
-            *r = law.update_prepared(&prep, st, x.eps_n, &mut x.shear);
-        }
-        // 4. Forces, torques, new history and the sums, in bond order.
-        for ((((b, st), o), x), r) in bb
-            .iter_mut()
-            .zip(sb.iter())
-            .zip(ob.iter_mut())
-            .zip(lanes.iter())
-            .zip(resp.iter())
-        {
-            let (l, n) = (x.l, x.n);
-            let f = (n * r.normal + r.shear) * b.area;
-            let torque = (0.5 * l).cross(&f);
-            b.branch = l;
-            b.inv_len = x.inv_len;
-            b.shear = x.shear;
-            *o = BondOut { force: f, torque };
-            let vol = b.area * b.l0;
-            p.virial[0] += f.x * l.x;
-            p.virial[1] += f.y * l.y;
-            p.virial[2] += f.z * l.z;
-            p.virial[3] += 0.5 * (f.y * l.z + f.z * l.y);
-            p.virial[4] += 0.5 * (f.z * l.x + f.x * l.z);
-            p.virial[5] += 0.5 * (f.x * l.y + f.y * l.x);
-            p.stored += r.stored * vol;
-            p.damage += r.damage_dissipation * vol;
-            p.plastic += r.plastic_dissipation * vol;
-            let fm = f.norm();
-            p.force_sum += fm;
-            p.finite &= fm.is_finite();
-            p.max_length = p.max_length.max(x.len);
+        // 3. The law, one bond at a time.
+        for (k, (st, r)) in sb.iter_mut().zip(resp.iter_mut()).enumerate() {
+            let x = &mut pairs[k / 2];
+            let lane = k % 2;
+            let mut shear = x.shear.lane(lane);
+            *r = law.update_prepared(&prep, st, x.eps_n.0[lane], &mut shear);
+            x.shear.set_lane(lane, &shear);
+            x.normal.0[lane] = r.normal;
+            x.stress_t.set_lane(lane, &r.shear);
             let om = law.damage(st);
             let intact = om <= 0.0;
             let broken = !intact && om >= 1.0;
@@ -205,6 +239,203 @@ pub(crate) fn bond_chunk<L: BondLaw>(
             p.broken += broken as u64;
             p.damaged += (!intact && !broken) as u64;
         }
+        // 4. Forces, torques, new history and the sums, in bond order.
+        for (k, x) in pairs[..np].iter().enumerate() {
+            let (a, b) = pair_of(bb, k);
+            let (l, n) = (x.l, x.n);
+            let f = (n.scale(x.normal) + x.stress_t).scale(F2::new(a.area, b.area));
+            let torque = l.scale(half).cross(&f);
+            let fm = f.dot(&f).sqrt();
+            let virial = [
+                f.x * l.x,
+                f.y * l.y,
+                f.z * l.z,
+                half * (f.y * l.z + f.z * l.y),
+                half * (f.z * l.x + f.x * l.z),
+                half * (f.x * l.y + f.y * l.x),
+            ];
+            let lanes = if 2 * k + 1 < bb.len() { 2 } else { 1 };
+            for lane in 0..lanes {
+                let m = 2 * k + lane;
+                let bd = &mut bb[m];
+                bd.branch = l.lane(lane);
+                bd.inv_len = x.inv_len.0[lane];
+                bd.shear = x.shear.lane(lane);
+                ob[m] = BondOut {
+                    force: f.lane(lane),
+                    torque: torque.lane(lane),
+                };
+                for (acc, v) in p.virial.iter_mut().zip(&virial) {
+                    *acc += v.0[lane];
+                }
+                let r = &resp[m];
+                let vol = bd.area * bd.l0;
+                p.stored += r.stored * vol;
+                p.damage += r.damage_dissipation * vol;
+                p.plastic += r.plastic_dissipation * vol;
+                let fm = fm.0[lane];
+                p.force_sum += fm;
+                p.finite &= fm.is_finite();
+                p.max_length = p.max_length.max(x.len.0[lane]);
+            }
+        }
     }
     p
+}
+
+/// The one-bond-at-a-time form of [`bond_chunk`], the reference its
+/// lanes must match bitwise.
+#[cfg(test)]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn bond_chunk_reference<L: BondLaw>(
+    law: &L,
+    h: &Mat3,
+    s: &[Vec3],
+    w: &[Vec3],
+    dt: f64,
+    bonds: &mut [BondData],
+    states: &mut [L::State],
+    out: &mut [BondOut],
+) -> BondPartial {
+    let mut p = BondPartial::empty();
+    let prep = law.prepare();
+    for ((b, st), o) in bonds.iter_mut().zip(states.iter_mut()).zip(out.iter_mut()) {
+        let (i, j) = (b.i as usize, b.j as usize);
+        let l = h * (s[j] - s[i] + b.shift);
+        let len = l.norm();
+        let n = l * (1.0 / len);
+        let inv_l0 = 1.0 / b.l0;
+        let eps_n = (len - b.l0) * inv_l0;
+        let old = b.branch;
+        let n_old = old * (1.0 / old.norm());
+        let wsum = w[i] + w[j];
+        let mut shear = carry_shear(b.shear, &n_old, &n, 0.5 * wsum.dot(&n) * dt);
+        let dl = l - old;
+        let du = dl - wsum.cross(&(l + old)) * (0.25 * dt);
+        shear += (du - n * n.dot(&du)) * inv_l0;
+        let r = law.update_prepared(&prep, st, eps_n, &mut shear);
+        let f = (n * r.normal + r.shear) * b.area;
+        let torque = (0.5 * l).cross(&f);
+        b.branch = l;
+        b.inv_len = 1.0 / len;
+        b.shear = shear;
+        *o = BondOut { force: f, torque };
+        let vol = b.area * b.l0;
+        p.virial[0] += f.x * l.x;
+        p.virial[1] += f.y * l.y;
+        p.virial[2] += f.z * l.z;
+        p.virial[3] += 0.5 * (f.y * l.z + f.z * l.y);
+        p.virial[4] += 0.5 * (f.z * l.x + f.x * l.z);
+        p.virial[5] += 0.5 * (f.x * l.y + f.y * l.x);
+        p.stored += r.stored * vol;
+        p.damage += r.damage_dissipation * vol;
+        p.plastic += r.plastic_dissipation * vol;
+        let fm = f.norm();
+        p.force_sum += fm;
+        p.finite &= fm.is_finite();
+        p.max_length = p.max_length.max(len);
+        let om = law.damage(st);
+        let intact = om <= 0.0;
+        let broken = !intact && om >= 1.0;
+        p.intact += intact as u64;
+        p.broken += broken as u64;
+        p.damaged += (!intact && !broken) as u64;
+    }
+    p
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{
+        law::{DamagePlasticLaw, DamageState},
+        rng::{RandomStream, Stream},
+    };
+
+    /// Random bonds covering every branch of the lanes: zero and nonzero
+    /// carried shear, small, large and zero twists, yield, damage, odd
+    /// chunk lengths.
+    #[test]
+    fn lanes_are_bitwise_the_reference() {
+        let mut rng = RandomStream::new(11, Stream::Perturbation);
+        let law = DamagePlasticLaw {
+            young: 30e9,
+            shear: 9e9,
+            eps0: 1e-4,
+            epsf: 1e-3,
+            cohesion: 3e6,
+            friction_angle: 0.5,
+        };
+        let n = 64;
+        let mut u = |a: f64| rng.uniform_in(-a, a);
+        let s: Vec<Vec3> = (0..n).map(|_| Vec3::new(u(1.0), u(1.0), u(1.0))).collect();
+        let h = Mat3::new(1e-2, 1e-4, 0.0, 0.0, 1.1e-2, 2e-4, 1e-4, 0.0, 0.9e-2);
+        let dt = 1e-6;
+        for (case, count) in [(0usize, 77usize), (1, 64), (2, 33), (3, 1)] {
+            // Angular velocities: zero, small (|twist| < 1e-3), large.
+            let wscale = [0.0, 10.0, 3e3, 1e2][case];
+            let w: Vec<Vec3> = (0..n)
+                .map(|_| Vec3::new(u(wscale), u(wscale), u(wscale)))
+                .collect();
+            let mut bonds: Vec<BondData> = (0..count)
+                .map(|k| {
+                    let i = (k * 7) % n;
+                    let j = (i + 1 + (k * 13) % (n - 1)) % n;
+                    let shift = Vec3::new((k % 3) as f64 - 1.0, 0.0, (k % 2) as f64);
+                    let l = h * (s[j] - s[i] + shift);
+                    // Old branch near the current one; l0 near |l|.
+                    let branch = l + Vec3::new(u(1e-7), u(1e-7), u(1e-7));
+                    let shear = if k % 5 == 0 {
+                        Vec3::zeros()
+                    } else {
+                        let t = Vec3::new(u(1.0), u(1.0), u(1.0)).cross(&branch).normalize();
+                        t * [1e-6, 1e-4, 2e-3][k % 3]
+                    };
+                    let mut b = BondData {
+                        i: i as u32,
+                        j: j as u32,
+                        shift,
+                        l0: l.norm() * (1.0 + u(3e-4)),
+                        area: 1e-6 * (1.0 + u(0.5)),
+                        branch,
+                        shear,
+                        inv_l0: 0.0,
+                        inv_len: 0.0,
+                    };
+                    b.refresh();
+                    b
+                })
+                .collect();
+            let mut states: Vec<DamageState> = (0..count)
+                .map(|k| match k % 4 {
+                    0 => DamageState::default(),
+                    1 => DamageState {
+                        kappa: 2e-4,
+                        omega: law.omega(2e-4),
+                        slip: 0.0,
+                    },
+                    2 => DamageState {
+                        kappa: 2e-3,
+                        omega: 1.0,
+                        slip: 1e-5,
+                    },
+                    _ => DamageState {
+                        kappa: 5e-5,
+                        omega: 0.0,
+                        slip: 0.0,
+                    },
+                })
+                .collect();
+            let mut out = vec![BondOut::default(); count];
+            let (mut b2, mut s2, mut o2) = (bonds.clone(), states.clone(), out.clone());
+            for _ in 0..3 {
+                let p = bond_chunk(&law, &h, &s, &w, dt, &mut bonds, &mut states, &mut out);
+                let q = bond_chunk_reference(&law, &h, &s, &w, dt, &mut b2, &mut s2, &mut o2);
+                assert_eq!(format!("{p:?}"), format!("{q:?}"), "case {case}");
+                assert_eq!(format!("{bonds:?}"), format!("{b2:?}"), "case {case}");
+                assert_eq!(format!("{states:?}"), format!("{s2:?}"), "case {case}");
+                assert_eq!(format!("{out:?}"), format!("{o2:?}"), "case {case}");
+            }
+        }
+    }
 }
