@@ -82,11 +82,9 @@ pub(crate) fn particle_chunk(
         let (a, b) = (adj.start[pid] as usize, adj.start[pid + 1] as usize);
         for &e in &adj.entries[a..b] {
             let o = &out[(e >> 1) as usize];
-            if e & 1 == 0 {
-                f += o.force;
-            } else {
-                f -= o.force;
-            }
+            // `f + (−1)·x` is exactly `f − x`: no unpredictable branch.
+            let sign = [1.0, -1.0][(e & 1) as usize];
+            f += o.force * sign;
             t += o.torque;
         }
         p.unbalanced_sum += f.norm();
