@@ -53,12 +53,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let net = BondNetwork::build(&packing, 1.5)?;
         let gen_s = t0.elapsed().as_secs_f64();
         let rss_before = peak_rss_bytes().unwrap_or(0);
-        let mut eng = Engine::new(&packing, &net, law, DemParams::default())?;
+        let bonds = net.bonds.len();
+        // The network is consumed: only the engine's own arrays stay alive.
+        let mut eng = Engine::from_network(&packing, net, law, DemParams::default())?;
+        drop(packing);
         let inc = Mat3::from_diagonal(&pericell_core::Vec3::new(2e-7, 0.0, 0.0));
         let t = Instant::now();
         let last = eng.apply_strain(&inc, steps)?;
         let secs = t.elapsed().as_secs_f64();
-        let bonds = net.bonds.len();
         let rate = bonds as f64 * steps as f64 / secs;
         let peak = peak_rss_bytes().unwrap_or(0);
         println!(

@@ -91,6 +91,37 @@ fn matrix_from_voigt_sym(v: &[f64; 6]) -> Mat3 {
     Mat3::new(v[0], v[5], v[4], v[5], v[1], v[3], v[4], v[3], v[2])
 }
 
+/// Refuses networks whose indices do not fit `packing`.
+fn check_network(packing: &Packing, network: &BondNetwork) -> Result<(), CoreError> {
+    let n = packing.len();
+    if network
+        .bonds
+        .iter()
+        .any(|b| b.i as usize >= n || b.j as usize >= n || b.i == b.j)
+    {
+        return Err(CoreError::InvalidParameter {
+            name: "network",
+            value: network.bonds.len() as f64,
+            reason: "bond indices do not fit the packing; build the network from this packing",
+        });
+    }
+    if network.bonds.len() >= (1 << 31) {
+        return Err(CoreError::InvalidParameter {
+            name: "network",
+            value: network.bonds.len() as f64,
+            reason: "at most 2³¹ bonds are supported",
+        });
+    }
+    Ok(())
+}
+
+/// Fractional positions and the cell matrix of a packing.
+fn fractional(packing: &Packing) -> (Vec<Vec3>, Mat3) {
+    let h = *packing.cell().h();
+    let h_inv = *packing.cell().h_inv();
+    (packing.positions().iter().map(|x| h_inv * x).collect(), h)
+}
+
 impl<L: BondLaw> Engine<L> {
     /// An engine at rest on `packing` with the bonds of `network`, every
     /// bond stress-free. Refuses invalid parameters and networks whose
@@ -102,29 +133,38 @@ impl<L: BondLaw> Engine<L> {
         params: DemParams,
     ) -> Result<Self, CoreError> {
         params.validate()?;
-        let n = packing.len();
-        if network
-            .bonds
-            .iter()
-            .any(|b| b.i as usize >= n || b.j as usize >= n || b.i == b.j)
-        {
-            return Err(CoreError::InvalidParameter {
-                name: "network",
-                value: network.bonds.len() as f64,
-                reason: "bond indices do not fit the packing; build the network from this packing",
-            });
-        }
-        if network.bonds.len() >= (1 << 31) {
-            return Err(CoreError::InvalidParameter {
-                name: "network",
-                value: network.bonds.len() as f64,
-                reason: "at most 2³¹ bonds are supported",
-            });
-        }
-        let h = *packing.cell().h();
-        let h_inv = *packing.cell().h_inv();
-        let s: Vec<Vec3> = packing.positions().iter().map(|x| h_inv * x).collect();
+        check_network(packing, network)?;
+        let (s, h) = fractional(packing);
         let bonds = bonds_from_network(network, &s, &h);
+        Ok(Self::assemble(packing, s, h, bonds, law, params))
+    }
+
+    /// [`Engine::new`] taking the network by value: it is dropped as soon
+    /// as the engine's bonds are built, before the per-bond buffers are
+    /// allocated, which lowers the peak memory of a run.
+    pub fn from_network(
+        packing: &Packing,
+        network: BondNetwork,
+        law: L,
+        params: DemParams,
+    ) -> Result<Self, CoreError> {
+        params.validate()?;
+        check_network(packing, &network)?;
+        let (s, h) = fractional(packing);
+        let bonds = bonds_from_network(&network, &s, &h);
+        drop(network);
+        Ok(Self::assemble(packing, s, h, bonds, law, params))
+    }
+
+    fn assemble(
+        packing: &Packing,
+        s: Vec<Vec3>,
+        h: Mat3,
+        bonds: Vec<BondData>,
+        law: L,
+        params: DemParams,
+    ) -> Self {
+        let n = s.len();
         let mut particles = Particles {
             v: vec![Vec3::zeros(); n],
             w: vec![Vec3::zeros(); n],
@@ -152,7 +192,7 @@ impl<L: BondLaw> Engine<L> {
             fresh_velocities: false,
         };
         e.dt = e.critical_time_step() * params.safety;
-        Ok(e)
+        e
     }
 
     /// The critical step `2/ω_max` of the current bonds (without safety).
