@@ -98,10 +98,7 @@ impl<L: BondLaw> Engine<L> {
                 c.dt
             )));
         }
-        let mut bonds = c.bonds;
-        for b in &mut bonds {
-            b.refresh();
-        }
+        let bonds = c.bonds;
         let mut particles = c.particles;
         particles.set_density(c.params.density);
         Ok(Self {

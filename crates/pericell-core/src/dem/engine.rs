@@ -340,7 +340,6 @@ impl<L: BondLaw> Engine<L> {
         for b in &mut self.bonds {
             b.branch = r * b.branch;
             b.shear = r * b.shear;
-            b.refresh();
         }
         if let Some(p) = &mut self.pending {
             p.virial = r * p.virial * r.transpose();

@@ -110,7 +110,6 @@ struct Pair {
     l: V2,
     n: V2,
     len: F2,
-    inv_len: F2,
     eps_n: F2,
     shear: V2,
     normal: F2,
@@ -203,24 +202,22 @@ pub(crate) fn bond_chunk<L: BondLaw>(
             let inv_len = F2::splat(1.0) / len;
             x.l = l;
             x.len = len;
-            x.inv_len = inv_len;
             x.n = l.scale(inv_len);
-            x.eps_n = (len - F2::new(a.l0, b.l0)) * F2::new(a.inv_l0, b.inv_l0);
+            x.eps_n = (len - F2::new(a.l0, b.l0)) * (F2::splat(1.0) / F2::new(a.l0, b.l0));
         }
         // 2. Shear: carried with the frame, plus this step's increment.
         for (k, x) in pairs[..np].iter_mut().enumerate() {
             let (a, b) = pair_of(bb, k);
             let (l, n) = (x.l, x.n);
             let old = V2::new(&a.branch, &b.branch);
-            // `inv_len` is `1/|old|`, stored by the last update.
-            let n_old = old.scale(F2::new(a.inv_len, b.inv_len));
+            let n_old = old.scale(F2::splat(1.0) / old.dot(&old).sqrt());
             let wsum = V2::new(&w[a.i as usize], &w[b.i as usize])
                 + V2::new(&w[a.j as usize], &w[b.j as usize]);
             let twist = half * wsum.dot(&n) * dt2;
             let mut shear = carry_shear2(V2::new(&a.shear, &b.shear), &n_old, &n, twist);
             let dl = l - old;
             let du = dl - wsum.cross(&(l + old)).scale(quarter_dt);
-            shear = shear + (du - n.scale(n.dot(&du))).scale(F2::new(a.inv_l0, b.inv_l0));
+            shear = shear + (du - n.scale(n.dot(&du))).scale(F2::splat(1.0) / F2::new(a.l0, b.l0));
             x.shear = shear;
         }
         // 3. The law, one bond at a time.
@@ -259,7 +256,6 @@ pub(crate) fn bond_chunk<L: BondLaw>(
                 let m = 2 * k + lane;
                 let bd = &mut bb[m];
                 bd.branch = l.lane(lane);
-                bd.inv_len = x.inv_len.0[lane];
                 bd.shear = x.shear.lane(lane);
                 ob[m] = BondOut {
                     force: f.lane(lane),
@@ -317,7 +313,6 @@ pub(crate) fn bond_chunk_reference<L: BondLaw>(
         let f = (n * r.normal + r.shear) * b.area;
         let torque = (0.5 * l).cross(&f);
         b.branch = l;
-        b.inv_len = 1.0 / len;
         b.shear = shear;
         *o = BondOut { force: f, torque };
         let vol = b.area * b.l0;
@@ -391,7 +386,7 @@ mod tests {
                         let t = Vec3::new(u(1.0), u(1.0), u(1.0)).cross(&branch).normalize();
                         t * [1e-6, 1e-4, 2e-3][k % 3]
                     };
-                    let mut b = BondData {
+                    BondData {
                         i: i as u32,
                         j: j as u32,
                         shift,
@@ -399,11 +394,7 @@ mod tests {
                         area: 1e-6 * (1.0 + u(0.5)),
                         branch,
                         shear,
-                        inv_l0: 0.0,
-                        inv_len: 0.0,
-                    };
-                    b.refresh();
-                    b
+                    }
                 })
                 .collect();
             let mut states: Vec<DamageState> = (0..count)

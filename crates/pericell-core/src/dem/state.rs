@@ -73,21 +73,6 @@ pub struct BondData {
     pub branch: Vec3,
     /// Elastic shear strain vector, carried with the bond frame.
     pub shear: Vec3,
-    /// `1/l0`, derived from `l0` (not serialized; see [`BondData::refresh`]).
-    #[serde(skip)]
-    pub(crate) inv_l0: f64,
-    /// `1/|branch|`, derived from `branch` (not serialized).
-    #[serde(skip)]
-    pub(crate) inv_len: f64,
-}
-
-impl BondData {
-    /// Recomputes the derived reciprocals from `l0` and `branch`, exactly
-    /// as the bond pass would (`1/l0`, `1/|branch|`).
-    pub(crate) fn refresh(&mut self) {
-        self.inv_l0 = 1.0 / self.l0;
-        self.inv_len = 1.0 / self.branch.norm();
-    }
 }
 
 /// Per-particle lists of bonds in a fixed order (CSR). An entry is
@@ -156,7 +141,7 @@ pub(crate) fn bonds_from_network(
         .map(|b| {
             let shift = crate::cell::shift_vec(b.shift);
             let branch = h * (s[b.j as usize] - s[b.i as usize] + shift);
-            let mut d = BondData {
+            BondData {
                 i: b.i,
                 j: b.j,
                 shift,
@@ -164,11 +149,7 @@ pub(crate) fn bonds_from_network(
                 area: b.area,
                 branch,
                 shear: Vec3::zeros(),
-                inv_l0: 0.0,
-                inv_len: 0.0,
-            };
-            d.refresh();
-            d
+            }
         })
         .collect()
 }
