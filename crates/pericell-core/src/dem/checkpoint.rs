@@ -12,7 +12,7 @@ use super::{
     energy::Energies,
     engine::{Engine, Pending},
     params::DemParams,
-    state::{Adjacency, BondData, BondOut, Particles, Scratch},
+    state::{split_bonds, Adjacency, BondData, BondOut, Particles, Scratch},
 };
 use crate::{law::BondLaw, CoreError};
 use serde::{de::DeserializeOwned, Deserialize, Serialize};
@@ -57,7 +57,7 @@ impl<L: BondLaw> Engine<L> {
             params: self.params,
             cell: self.cell.clone(),
             particles: self.particles.clone(),
-            bonds: self.bonds.clone(),
+            bonds: self.bonds(),
             states: self.states.clone(),
             dt: self.dt,
             energies: self.energies,
@@ -98,19 +98,25 @@ impl<L: BondLaw> Engine<L> {
                 c.dt
             )));
         }
-        let bonds = c.bonds;
+        let (bonds, hist) = split_bonds(&c.bonds).ok_or_else(|| {
+            CoreError::InvalidCheckpoint(
+                "bond image shifts are not whole numbers in −128..=127; the file is corrupt".into(),
+            )
+        })?;
+        drop(c.bonds);
         let mut particles = c.particles;
         particles.set_density(c.params.density);
         Ok(Self {
             law: c.law,
             params: c.params,
             cell: c.cell,
-            adjacency: Adjacency::build(n, &bonds),
+            adjacency: Adjacency::from_ends(n, bonds.iter().map(|b| (b.i, b.j))),
             scratch: Scratch {
                 bond_out: vec![BondOut::default(); bonds.len()],
             },
             particles,
             bonds,
+            hist,
             states: c.states,
             dt: c.dt,
             energies: c.energies,

@@ -7,8 +7,11 @@ use super::{
     integrate::{particle_chunk, ParticleChunk, ParticlePartial},
     kinematics::{bond_chunk, BondPartial},
     params::DemParams,
-    state::{bonds_from_network, Adjacency, BondData, BondOut, Particles, Scratch},
-    timestep::critical_time_step,
+    state::{
+        bonds_from_network, join_bonds, Adjacency, BondData, BondGeom, BondHist, BondOut,
+        Particles, Scratch,
+    },
+    timestep::critical_time_step_of,
     CHUNK,
 };
 use crate::{
@@ -73,7 +76,10 @@ pub struct Engine<L: BondLaw> {
     pub(crate) params: DemParams,
     pub(crate) cell: CellMotion,
     pub(crate) particles: Particles,
-    pub(crate) bonds: Vec<BondData>,
+    /// Constant bond geometry, sorted as the network.
+    pub(crate) bonds: Vec<BondGeom>,
+    /// Bond kinematic history, one per bond.
+    pub(crate) hist: Vec<BondHist>,
     pub(crate) states: Vec<L::State>,
     pub(crate) adjacency: Adjacency,
     pub(crate) scratch: Scratch,
@@ -112,6 +118,17 @@ fn check_network(packing: &Packing, network: &BondNetwork) -> Result<(), CoreErr
             reason: "at most 2³¹ bonds are supported",
         });
     }
+    if let Some(b) = network
+        .bonds
+        .iter()
+        .find(|b| b.shift.iter().any(|k| !(-128..=127).contains(k)))
+    {
+        return Err(CoreError::InvalidParameter {
+            name: "network",
+            value: b.shift.iter().map(|k| k.abs()).max().unwrap_or(0) as f64,
+            reason: "bond image shifts must lie in −128..=127 cells",
+        });
+    }
     Ok(())
 }
 
@@ -135,8 +152,8 @@ impl<L: BondLaw> Engine<L> {
         params.validate()?;
         check_network(packing, network)?;
         let (s, h) = fractional(packing);
-        let bonds = bonds_from_network(network, &s, &h);
-        Ok(Self::assemble(packing, s, h, bonds, law, params))
+        let (bonds, hist) = bonds_from_network(network, &s, &h);
+        Ok(Self::assemble(packing, s, h, bonds, hist, law, params))
     }
 
     /// [`Engine::new`] taking the network by value: it is dropped as soon
@@ -151,16 +168,17 @@ impl<L: BondLaw> Engine<L> {
         params.validate()?;
         check_network(packing, &network)?;
         let (s, h) = fractional(packing);
-        let bonds = bonds_from_network(&network, &s, &h);
+        let (bonds, hist) = bonds_from_network(&network, &s, &h);
         drop(network);
-        Ok(Self::assemble(packing, s, h, bonds, law, params))
+        Ok(Self::assemble(packing, s, h, bonds, hist, law, params))
     }
 
     fn assemble(
         packing: &Packing,
         s: Vec<Vec3>,
         h: Mat3,
-        bonds: Vec<BondData>,
+        bonds: Vec<BondGeom>,
+        hist: Vec<BondHist>,
         law: L,
         params: DemParams,
     ) -> Self {
@@ -178,12 +196,13 @@ impl<L: BondLaw> Engine<L> {
             law,
             params,
             cell: CellMotion::new(h),
-            adjacency: Adjacency::build(n, &bonds),
+            adjacency: Adjacency::from_ends(n, bonds.iter().map(|b| (b.i, b.j))),
             states: vec![L::State::default(); bonds.len()],
             scratch: Scratch {
                 bond_out: vec![BondOut::default(); bonds.len()],
             },
             bonds,
+            hist,
             particles,
             dt: 0.0,
             energies: Energies::default(),
@@ -198,7 +217,8 @@ impl<L: BondLaw> Engine<L> {
     /// The critical step `2/ω_max` of the current bonds (without safety).
     pub fn critical_time_step(&self) -> f64 {
         let (eb, gb) = self.law.moduli();
-        critical_time_step(&self.particles, &self.bonds, eb, gb)
+        let bonds = self.bonds.iter().map(|b| (b.i, b.j, b.area, b.l0));
+        critical_time_step_of(&self.particles, bonds, eb, gb)
     }
 
     /// Time step in use (s).
@@ -275,9 +295,16 @@ impl<L: BondLaw> Engine<L> {
         &self.particles
     }
 
-    /// Bonds, sorted by `(i, j)`.
-    pub fn bonds(&self) -> &[BondData] {
-        &self.bonds
+    /// Bonds in the network's order (sorted by `(i, j)` for a built
+    /// network), as a copy: the engine stores their constant geometry and
+    /// their history apart.
+    pub fn bonds(&self) -> Vec<BondData> {
+        join_bonds(&self.bonds, &self.hist)
+    }
+
+    /// Number of bonds.
+    pub fn bond_count(&self) -> usize {
+        self.bonds.len()
     }
 
     /// Law states, one per bond.
@@ -337,7 +364,7 @@ impl<L: BondLaw> Engine<L> {
         {
             *x = r * *x;
         }
-        for b in &mut self.bonds {
+        for b in &mut self.hist {
             b.branch = r * b.branch;
             b.shear = r * b.shear;
         }
@@ -367,10 +394,11 @@ impl<L: BondLaw> Engine<L> {
         let (s, w) = (&self.particles.s, &self.particles.w);
         let partials: Vec<BondPartial> = self
             .bonds
-            .par_chunks_mut(CHUNK)
+            .par_chunks(CHUNK)
+            .zip(self.hist.par_chunks_mut(CHUNK))
             .zip(self.states.par_chunks_mut(CHUNK))
             .zip(self.scratch.bond_out.par_chunks_mut(CHUNK))
-            .map(|((b, st), o)| bond_chunk(law, &h, s, w, rot_dt, b, st, o))
+            .map(|(((g, b), st), o)| bond_chunk(law, &h, s, w, rot_dt, g, b, st, o))
             .collect();
         let mut bp = BondPartial::empty();
         for p in &partials {

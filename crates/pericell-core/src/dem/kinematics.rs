@@ -11,9 +11,11 @@
 //! about `n`, then re-projection on the tangent plane keeping its
 //! magnitude. A rigid motion of a pair thus gives no strain.
 
+#[cfg(test)]
+use super::state::BondData;
 use super::{
     pair::{M3x2, F2, V2},
-    state::{BondData, BondOut},
+    state::{BondGeom, BondHist, BondOut},
 };
 use crate::{
     law::{BondLaw, BondResponse},
@@ -176,7 +178,8 @@ pub(crate) fn bond_chunk<L: BondLaw>(
     s: &[Vec3],
     w: &[Vec3],
     dt: f64,
-    bonds: &mut [BondData],
+    geom: &[BondGeom],
+    hist: &mut [BondHist],
     states: &mut [L::State],
     out: &mut [BondOut],
 ) -> BondPartial {
@@ -186,18 +189,19 @@ pub(crate) fn bond_chunk<L: BondLaw>(
     let (quarter_dt, dt2, half) = (F2::splat(0.25 * dt), F2::splat(dt), F2::splat(0.5));
     let mut pairs = [Pair::default(); BATCH / 2];
     let mut resp = [BondResponse::default(); BATCH];
-    for ((bb, sb), ob) in bonds
-        .chunks_mut(BATCH)
+    for (((gb, hb), sb), ob) in geom
+        .chunks(BATCH)
+        .zip(hist.chunks_mut(BATCH))
         .zip(states.chunks_mut(BATCH))
         .zip(out.chunks_mut(BATCH))
     {
-        let np = bb.len().div_ceil(2);
+        let np = gb.len().div_ceil(2);
         // 1. Branch, length, normal, normal strain.
         for (k, x) in pairs[..np].iter_mut().enumerate() {
-            let (a, b) = pair_of(bb, k);
+            let (a, b) = pair_of(gb, k);
             let sj = V2::new(&s[a.j as usize], &s[b.j as usize]);
             let si = V2::new(&s[a.i as usize], &s[b.i as usize]);
-            let l = h2.mul(&(sj - si + V2::new(&a.shift, &b.shift)));
+            let l = h2.mul(&(sj - si + V2::new(&a.shift_vec(), &b.shift_vec())));
             let len = l.dot(&l).sqrt();
             let inv_len = F2::splat(1.0) / len;
             x.l = l;
@@ -207,14 +211,15 @@ pub(crate) fn bond_chunk<L: BondLaw>(
         }
         // 2. Shear: carried with the frame, plus this step's increment.
         for (k, x) in pairs[..np].iter_mut().enumerate() {
-            let (a, b) = pair_of(bb, k);
+            let (a, b) = pair_of(gb, k);
+            let (ha, hb) = pair_of(hb, k);
             let (l, n) = (x.l, x.n);
-            let old = V2::new(&a.branch, &b.branch);
+            let old = V2::new(&ha.branch, &hb.branch);
             let n_old = old.scale(F2::splat(1.0) / old.dot(&old).sqrt());
             let wsum = V2::new(&w[a.i as usize], &w[b.i as usize])
                 + V2::new(&w[a.j as usize], &w[b.j as usize]);
             let twist = half * wsum.dot(&n) * dt2;
-            let mut shear = carry_shear2(V2::new(&a.shear, &b.shear), &n_old, &n, twist);
+            let mut shear = carry_shear2(V2::new(&ha.shear, &hb.shear), &n_old, &n, twist);
             let dl = l - old;
             let du = dl - wsum.cross(&(l + old)).scale(quarter_dt);
             shear = shear + (du - n.scale(n.dot(&du))).scale(F2::splat(1.0) / F2::new(a.l0, b.l0));
@@ -238,7 +243,7 @@ pub(crate) fn bond_chunk<L: BondLaw>(
         }
         // 4. Forces, torques, new history and the sums, in bond order.
         for (k, x) in pairs[..np].iter().enumerate() {
-            let (a, b) = pair_of(bb, k);
+            let (a, b) = pair_of(gb, k);
             let (l, n) = (x.l, x.n);
             let f = (n.scale(x.normal) + x.stress_t).scale(F2::new(a.area, b.area));
             let torque = l.scale(half).cross(&f);
@@ -251,12 +256,13 @@ pub(crate) fn bond_chunk<L: BondLaw>(
                 half * (f.z * l.x + f.x * l.z),
                 half * (f.x * l.y + f.y * l.x),
             ];
-            let lanes = if 2 * k + 1 < bb.len() { 2 } else { 1 };
+            let lanes = if 2 * k + 1 < gb.len() { 2 } else { 1 };
             for lane in 0..lanes {
                 let m = 2 * k + lane;
-                let bd = &mut bb[m];
-                bd.branch = l.lane(lane);
-                bd.shear = x.shear.lane(lane);
+                hb[m] = BondHist {
+                    branch: l.lane(lane),
+                    shear: x.shear.lane(lane),
+                };
                 ob[m] = BondOut {
                     force: f.lane(lane),
                     torque: torque.lane(lane),
@@ -265,7 +271,7 @@ pub(crate) fn bond_chunk<L: BondLaw>(
                     *acc += v.0[lane];
                 }
                 let r = &resp[m];
-                let vol = bd.area * bd.l0;
+                let vol = gb[m].area * gb[m].l0;
                 p.stored += r.stored * vol;
                 p.damage += r.damage_dissipation * vol;
                 p.plastic += r.plastic_dissipation * vol;
@@ -343,6 +349,7 @@ pub(crate) fn bond_chunk_reference<L: BondLaw>(
 mod tests {
     use super::*;
     use crate::{
+        dem::state::{join_bonds, split_bonds, BondData},
         law::{DamagePlasticLaw, DamageState},
         rng::{RandomStream, Stream},
     };
@@ -419,8 +426,20 @@ mod tests {
                 .collect();
             let mut out = vec![BondOut::default(); count];
             let (mut b2, mut s2, mut o2) = (bonds.clone(), states.clone(), out.clone());
+            let (geom, mut hist) = split_bonds(&bonds).unwrap();
             for _ in 0..3 {
-                let p = bond_chunk(&law, &h, &s, &w, dt, &mut bonds, &mut states, &mut out);
+                let p = bond_chunk(
+                    &law,
+                    &h,
+                    &s,
+                    &w,
+                    dt,
+                    &geom,
+                    &mut hist,
+                    &mut states,
+                    &mut out,
+                );
+                bonds = join_bonds(&geom, &hist);
                 let q = bond_chunk_reference(&law, &h, &s, &w, dt, &mut b2, &mut s2, &mut o2);
                 assert_eq!(format!("{p:?}"), format!("{q:?}"), "case {case}");
                 assert_eq!(format!("{bonds:?}"), format!("{b2:?}"), "case {case}");

@@ -75,6 +75,82 @@ pub struct BondData {
     pub shear: Vec3,
 }
 
+/// Constant geometry of a bond, as the engine stores it (32 bytes; see
+/// [`BondData`] for the public form).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct BondGeom {
+    pub i: u32,
+    pub j: u32,
+    pub l0: f64,
+    pub area: f64,
+    /// Image shift `k` of `j`.
+    pub shift: [i8; 3],
+}
+
+impl BondGeom {
+    /// The shift as floats, exactly as [`BondData::shift`].
+    #[inline(always)]
+    pub fn shift_vec(&self) -> Vec3 {
+        let k = self.shift;
+        Vec3::new(k[0] as f64, k[1] as f64, k[2] as f64)
+    }
+}
+
+/// Kinematic history of a bond, rewritten every step; kept apart from the
+/// constant [`BondGeom`] so only these 48 bytes are written back.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct BondHist {
+    /// Branch vector at the last update.
+    pub branch: Vec3,
+    /// Elastic shear strain vector, carried with the bond frame.
+    pub shear: Vec3,
+}
+
+/// The image shift `k` as `i8`, when `k` is a whole number in range.
+pub(crate) fn shift_i8(k: &Vec3) -> Option<[i8; 3]> {
+    let c = |x: f64| (x.fract() == 0.0 && (-128.0..=127.0).contains(&x)).then_some(x as i8);
+    Some([c(k.x)?, c(k.y)?, c(k.z)?])
+}
+
+/// Splits public bonds into the engine's geometry and history; `None` when
+/// a shift is not a whole number in `−128..=127`.
+pub(crate) fn split_bonds(bonds: &[BondData]) -> Option<(Vec<BondGeom>, Vec<BondHist>)> {
+    let mut geom = Vec::with_capacity(bonds.len());
+    for b in bonds {
+        geom.push(BondGeom {
+            i: b.i,
+            j: b.j,
+            l0: b.l0,
+            area: b.area,
+            shift: shift_i8(&b.shift)?,
+        });
+    }
+    let hist = bonds
+        .iter()
+        .map(|b| BondHist {
+            branch: b.branch,
+            shear: b.shear,
+        })
+        .collect();
+    Some((geom, hist))
+}
+
+/// The public form of the engine's bonds.
+pub(crate) fn join_bonds(geom: &[BondGeom], hist: &[BondHist]) -> Vec<BondData> {
+    geom.iter()
+        .zip(hist)
+        .map(|(g, h)| BondData {
+            i: g.i,
+            j: g.j,
+            shift: g.shift_vec(),
+            l0: g.l0,
+            area: g.area,
+            branch: h.branch,
+            shear: h.shear,
+        })
+        .collect()
+}
+
 /// Per-particle lists of bonds in a fixed order (CSR). An entry is
 /// `bond << 1 | side` with side 1 when the particle is the bond's `j`.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -88,22 +164,32 @@ pub struct Adjacency {
 impl Adjacency {
     /// Builds the lists from bonds; within a particle, bonds keep their order.
     pub fn build(particles: usize, bonds: &[BondData]) -> Self {
+        Self::from_ends(particles, bonds.iter().map(|b| (b.i, b.j)))
+    }
+
+    /// Builds the lists from the bonds' ends `(i, j)`.
+    pub(crate) fn from_ends<I>(particles: usize, ends: I) -> Self
+    where
+        I: Iterator<Item = (u32, u32)> + Clone,
+    {
         let mut count = vec![0u32; particles + 1];
-        for b in bonds {
-            count[b.i as usize + 1] += 1;
-            count[b.j as usize + 1] += 1;
+        let mut nb = 0usize;
+        for (i, j) in ends.clone() {
+            count[i as usize + 1] += 1;
+            count[j as usize + 1] += 1;
+            nb += 1;
         }
         for p in 0..particles {
             count[p + 1] += count[p];
         }
         let mut fill = count.clone();
-        let mut entries = vec![0u32; 2 * bonds.len()];
-        for (k, b) in bonds.iter().enumerate() {
+        let mut entries = vec![0u32; 2 * nb];
+        for (k, (i, j)) in ends.enumerate() {
             let k = k as u32;
-            entries[fill[b.i as usize] as usize] = k << 1;
-            fill[b.i as usize] += 1;
-            entries[fill[b.j as usize] as usize] = (k << 1) | 1;
-            fill[b.j as usize] += 1;
+            entries[fill[i as usize] as usize] = k << 1;
+            fill[i as usize] += 1;
+            entries[fill[j as usize] as usize] = (k << 1) | 1;
+            fill[j as usize] += 1;
         }
         Self {
             start: count,
@@ -129,27 +215,29 @@ pub struct Scratch {
 }
 
 /// Bonds from a network, with initial lengths recomputed from the engine's
-/// own fractional positions so the start is exactly stress-free.
+/// own fractional positions so the start is exactly stress-free. Shifts must
+/// fit `i8` (checked by the engine beforehand).
 pub(crate) fn bonds_from_network(
     network: &BondNetwork,
     s: &[Vec3],
     h: &crate::Mat3,
-) -> Vec<BondData> {
-    network
-        .bonds
-        .iter()
-        .map(|b| {
-            let shift = crate::cell::shift_vec(b.shift);
-            let branch = h * (s[b.j as usize] - s[b.i as usize] + shift);
-            BondData {
-                i: b.i,
-                j: b.j,
-                shift,
-                l0: branch.norm(),
-                area: b.area,
-                branch,
-                shear: Vec3::zeros(),
-            }
-        })
-        .collect()
+) -> (Vec<BondGeom>, Vec<BondHist>) {
+    let mut geom = Vec::with_capacity(network.bonds.len());
+    let mut hist = Vec::with_capacity(network.bonds.len());
+    for b in &network.bonds {
+        let shift = crate::cell::shift_vec(b.shift);
+        let branch = h * (s[b.j as usize] - s[b.i as usize] + shift);
+        geom.push(BondGeom {
+            i: b.i,
+            j: b.j,
+            l0: branch.norm(),
+            area: b.area,
+            shift: b.shift.map(|k| k as i8),
+        });
+        hist.push(BondHist {
+            branch,
+            shear: Vec3::zeros(),
+        });
+    }
+    (geom, hist)
 }

@@ -28,15 +28,30 @@ pub fn critical_time_step(
     young: f64,
     shear: f64,
 ) -> f64 {
+    critical_time_step_of(
+        particles,
+        bonds.iter().map(|b| (b.i, b.j, b.area, b.l0)),
+        young,
+        shear,
+    )
+}
+
+/// [`critical_time_step`] over bonds given as `(i, j, area, l0)`.
+pub(crate) fn critical_time_step_of(
+    particles: &Particles,
+    bonds: impl Iterator<Item = (u32, u32, f64, f64)>,
+    young: f64,
+    shear: f64,
+) -> f64 {
     let n = particles.len();
     let mut row_t = vec![0.0f64; n];
     let mut row_r = vec![0.0f64; n];
     let (m, inr) = (&particles.mass, &particles.inertia);
-    for b in bonds {
-        let (i, j) = (b.i as usize, b.j as usize);
-        let kn = young * b.area / b.l0;
-        let kt = shear * b.area / b.l0;
-        let a = 0.5 * b.l0;
+    for (i, j, area, l0) in bonds {
+        let (i, j) = (i as usize, j as usize);
+        let kn = young * area / l0;
+        let kt = shear * area / l0;
+        let a = 0.5 * l0;
         for (p, q) in [(i, j), (j, i)] {
             let own_tr = kt * a / (m[p] * inr[p]).sqrt();
             let cross_tr = kt * a / (m[p] * inr[q]).sqrt();
