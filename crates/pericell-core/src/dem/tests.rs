@@ -356,3 +356,35 @@ fn dynamic_stiffness_of_fcc_equals_affine() {
         }
     }
 }
+
+#[test]
+fn from_network_is_new_and_bonds_round_trip() {
+    let (p, net) = random_model();
+    let mut a = Engine::new(p, net, damage_law(), DemParams::default()).unwrap();
+    let mut b = Engine::from_network(p, net.clone(), damage_law(), DemParams::default()).unwrap();
+    assert_eq!(a.checkpoint(), b.checkpoint());
+    uniaxial(&mut a, 1e-6, 20);
+    uniaxial(&mut b, 1e-6, 20);
+    assert_eq!(a.checkpoint(), b.checkpoint());
+    // The public bonds carry the network's ends and shifts.
+    let bonds = a.bonds();
+    assert_eq!(bonds.len(), a.bond_count());
+    for (d, n) in bonds.iter().zip(&net.bonds) {
+        assert_eq!((d.i, d.j), (n.i, n.j));
+        assert_eq!(d.shift, crate::cell::shift_vec(n.shift));
+    }
+}
+
+#[test]
+fn shifts_outside_i8_are_refused() {
+    let (p, net) = random_model();
+    let mut bad = net.clone();
+    bad.bonds[0].shift = [200, 0, 0];
+    let e = Engine::new(p, &bad, elastic(), DemParams::default()).unwrap_err();
+    assert!(e.to_string().contains("shift"), "{e}");
+    let eng = Engine::new(p, net, elastic(), DemParams::default()).unwrap();
+    let mut c = eng.checkpoint();
+    c.bonds[0].shift.x = 0.5;
+    let e = Engine::restore(c).unwrap_err();
+    assert!(e.to_string().contains("shift"), "{e}");
+}
