@@ -41,13 +41,8 @@ impl ParticlePartial {
 #[inline]
 fn damping_force(f: &Vec3, v: &Vec3, lambda: f64) -> Vec3 {
     Vec3::from_fn(|c, _| {
-        let sv = if v[c] > 0.0 {
-            1.0
-        } else if v[c] < 0.0 {
-            -1.0
-        } else {
-            0.0
-        };
+        // 1, −1 or 0 without a branch (velocity signs are unpredictable).
+        let sv = f64::from(u8::from(v[c] > 0.0)) - f64::from(u8::from(v[c] < 0.0));
         -lambda * sv * f[c].abs()
     })
 }
