@@ -365,8 +365,7 @@ impl<L: BondLaw> Engine<L> {
             *x = r * *x;
         }
         for b in &mut self.hist {
-            b.branch = r * b.branch;
-            b.shear = r * b.shear;
+            *b = BondHist::new(r * b.branch, r * b.shear);
         }
         if let Some(p) = &mut self.pending {
             p.virial = r * p.virial * r.transpose();

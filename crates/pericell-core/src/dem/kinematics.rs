@@ -112,6 +112,7 @@ struct Pair {
     l: V2,
     n: V2,
     len: F2,
+    inv_len: F2,
     eps_n: F2,
     shear: V2,
     normal: F2,
@@ -206,8 +207,9 @@ pub(crate) fn bond_chunk<L: BondLaw>(
             let inv_len = F2::splat(1.0) / len;
             x.l = l;
             x.len = len;
+            x.inv_len = inv_len;
             x.n = l.scale(inv_len);
-            x.eps_n = (len - F2::new(a.l0, b.l0)) * (F2::splat(1.0) / F2::new(a.l0, b.l0));
+            x.eps_n = (len - F2::new(a.l0, b.l0)) * F2::new(a.inv_l0, b.inv_l0);
         }
         // 2. Shear: carried with the frame, plus this step's increment.
         for (k, x) in pairs[..np].iter_mut().enumerate() {
@@ -215,14 +217,15 @@ pub(crate) fn bond_chunk<L: BondLaw>(
             let (ha, hb) = pair_of(hb, k);
             let (l, n) = (x.l, x.n);
             let old = V2::new(&ha.branch, &hb.branch);
-            let n_old = old.scale(F2::splat(1.0) / old.dot(&old).sqrt());
+            // `inv_len` is `1/|old|`, as the last update computed it.
+            let n_old = old.scale(F2::new(ha.inv_len, hb.inv_len));
             let wsum = V2::new(&w[a.i as usize], &w[b.i as usize])
                 + V2::new(&w[a.j as usize], &w[b.j as usize]);
             let twist = half * wsum.dot(&n) * dt2;
             let mut shear = carry_shear2(V2::new(&ha.shear, &hb.shear), &n_old, &n, twist);
             let dl = l - old;
             let du = dl - wsum.cross(&(l + old)).scale(quarter_dt);
-            shear = shear + (du - n.scale(n.dot(&du))).scale(F2::splat(1.0) / F2::new(a.l0, b.l0));
+            shear = shear + (du - n.scale(n.dot(&du))).scale(F2::new(a.inv_l0, b.inv_l0));
             x.shear = shear;
         }
         // 3. The law, one bond at a time.
@@ -262,6 +265,7 @@ pub(crate) fn bond_chunk<L: BondLaw>(
                 hb[m] = BondHist {
                     branch: l.lane(lane),
                     shear: x.shear.lane(lane),
+                    inv_len: x.inv_len.0[lane],
                 };
                 ob[m] = BondOut {
                     force: f.lane(lane),

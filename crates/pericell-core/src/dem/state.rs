@@ -75,7 +75,7 @@ pub struct BondData {
     pub shear: Vec3,
 }
 
-/// Constant geometry of a bond, as the engine stores it (32 bytes; see
+/// Constant geometry of a bond, as the engine stores it (40 bytes; see
 /// [`BondData`] for the public form).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct BondGeom {
@@ -83,6 +83,8 @@ pub(crate) struct BondGeom {
     pub j: u32,
     pub l0: f64,
     pub area: f64,
+    /// `1/l0`.
+    pub inv_l0: f64,
     /// Image shift `k` of `j`.
     pub shift: [i8; 3],
 }
@@ -97,13 +99,26 @@ impl BondGeom {
 }
 
 /// Kinematic history of a bond, rewritten every step; kept apart from the
-/// constant [`BondGeom`] so only these 48 bytes are written back.
+/// constant [`BondGeom`] so only these 56 bytes are written back.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct BondHist {
     /// Branch vector at the last update.
     pub branch: Vec3,
     /// Elastic shear strain vector, carried with the bond frame.
     pub shear: Vec3,
+    /// `1/|branch|`, exactly as the bond pass computes it.
+    pub inv_len: f64,
+}
+
+impl BondHist {
+    /// History with the reciprocal length of `branch`.
+    pub fn new(branch: Vec3, shear: Vec3) -> Self {
+        Self {
+            branch,
+            shear,
+            inv_len: 1.0 / branch.norm(),
+        }
+    }
 }
 
 /// The image shift `k` as `i8`, when `k` is a whole number in range.
@@ -122,15 +137,13 @@ pub(crate) fn split_bonds(bonds: &[BondData]) -> Option<(Vec<BondGeom>, Vec<Bond
             j: b.j,
             l0: b.l0,
             area: b.area,
+            inv_l0: 1.0 / b.l0,
             shift: shift_i8(&b.shift)?,
         });
     }
     let hist = bonds
         .iter()
-        .map(|b| BondHist {
-            branch: b.branch,
-            shear: b.shear,
-        })
+        .map(|b| BondHist::new(b.branch, b.shear))
         .collect();
     Some((geom, hist))
 }
@@ -227,17 +240,16 @@ pub(crate) fn bonds_from_network(
     for b in &network.bonds {
         let shift = crate::cell::shift_vec(b.shift);
         let branch = h * (s[b.j as usize] - s[b.i as usize] + shift);
+        let l0 = branch.norm();
         geom.push(BondGeom {
             i: b.i,
             j: b.j,
-            l0: branch.norm(),
+            l0,
             area: b.area,
+            inv_l0: 1.0 / l0,
             shift: b.shift.map(|k| k as i8),
         });
-        hist.push(BondHist {
-            branch,
-            shear: Vec3::zeros(),
-        });
+        hist.push(BondHist::new(branch, Vec3::zeros()));
     }
     (geom, hist)
 }
