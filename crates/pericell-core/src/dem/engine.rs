@@ -7,8 +7,11 @@ use super::{
     integrate::{particle_chunk, ParticleChunk, ParticlePartial},
     kinematics::{bond_chunk, BondPartial},
     params::DemParams,
-    state::{bonds_from_network, Adjacency, BondData, BondOut, Particles, Scratch},
-    timestep::critical_time_step,
+    state::{
+        bonds_from_network, join_bonds, Adjacency, BondData, BondGeom, BondHist, BondOut,
+        Particles, Scratch,
+    },
+    timestep::critical_time_step_of,
     CHUNK,
 };
 use crate::{
@@ -73,7 +76,10 @@ pub struct Engine<L: BondLaw> {
     pub(crate) params: DemParams,
     pub(crate) cell: CellMotion,
     pub(crate) particles: Particles,
-    pub(crate) bonds: Vec<BondData>,
+    /// Constant bond geometry, sorted as the network.
+    pub(crate) bonds: Vec<BondGeom>,
+    /// Bond kinematic history, one per bond.
+    pub(crate) hist: Vec<BondHist>,
     pub(crate) states: Vec<L::State>,
     pub(crate) adjacency: Adjacency,
     pub(crate) scratch: Scratch,
@@ -91,6 +97,48 @@ fn matrix_from_voigt_sym(v: &[f64; 6]) -> Mat3 {
     Mat3::new(v[0], v[5], v[4], v[5], v[1], v[3], v[4], v[3], v[2])
 }
 
+/// Refuses networks whose indices do not fit `packing`.
+fn check_network(packing: &Packing, network: &BondNetwork) -> Result<(), CoreError> {
+    let n = packing.len();
+    if network
+        .bonds
+        .iter()
+        .any(|b| b.i as usize >= n || b.j as usize >= n || b.i == b.j)
+    {
+        return Err(CoreError::InvalidParameter {
+            name: "network",
+            value: network.bonds.len() as f64,
+            reason: "bond indices do not fit the packing; build the network from this packing",
+        });
+    }
+    if network.bonds.len() >= (1 << 31) {
+        return Err(CoreError::InvalidParameter {
+            name: "network",
+            value: network.bonds.len() as f64,
+            reason: "at most 2³¹ bonds are supported",
+        });
+    }
+    if let Some(b) = network
+        .bonds
+        .iter()
+        .find(|b| b.shift.iter().any(|k| !(-128..=127).contains(k)))
+    {
+        return Err(CoreError::InvalidParameter {
+            name: "network",
+            value: b.shift.iter().map(|k| k.abs()).max().unwrap_or(0) as f64,
+            reason: "bond image shifts must lie in −128..=127 cells",
+        });
+    }
+    Ok(())
+}
+
+/// Fractional positions and the cell matrix of a packing.
+fn fractional(packing: &Packing) -> (Vec<Vec3>, Mat3) {
+    let h = *packing.cell().h();
+    let h_inv = *packing.cell().h_inv();
+    (packing.positions().iter().map(|x| h_inv * x).collect(), h)
+}
+
 impl<L: BondLaw> Engine<L> {
     /// An engine at rest on `packing` with the bonds of `network`, every
     /// bond stress-free. Refuses invalid parameters and networks whose
@@ -102,29 +150,39 @@ impl<L: BondLaw> Engine<L> {
         params: DemParams,
     ) -> Result<Self, CoreError> {
         params.validate()?;
-        let n = packing.len();
-        if network
-            .bonds
-            .iter()
-            .any(|b| b.i as usize >= n || b.j as usize >= n || b.i == b.j)
-        {
-            return Err(CoreError::InvalidParameter {
-                name: "network",
-                value: network.bonds.len() as f64,
-                reason: "bond indices do not fit the packing; build the network from this packing",
-            });
-        }
-        if network.bonds.len() >= (1 << 31) {
-            return Err(CoreError::InvalidParameter {
-                name: "network",
-                value: network.bonds.len() as f64,
-                reason: "at most 2³¹ bonds are supported",
-            });
-        }
-        let h = *packing.cell().h();
-        let h_inv = *packing.cell().h_inv();
-        let s: Vec<Vec3> = packing.positions().iter().map(|x| h_inv * x).collect();
-        let bonds = bonds_from_network(network, &s, &h);
+        check_network(packing, network)?;
+        let (s, h) = fractional(packing);
+        let (bonds, hist) = bonds_from_network(network, &s, &h);
+        Ok(Self::assemble(packing, s, h, bonds, hist, law, params))
+    }
+
+    /// [`Engine::new`] taking the network by value: it is dropped as soon
+    /// as the engine's bonds are built, before the per-bond buffers are
+    /// allocated, which lowers the peak memory of a run.
+    pub fn from_network(
+        packing: &Packing,
+        network: BondNetwork,
+        law: L,
+        params: DemParams,
+    ) -> Result<Self, CoreError> {
+        params.validate()?;
+        check_network(packing, &network)?;
+        let (s, h) = fractional(packing);
+        let (bonds, hist) = bonds_from_network(&network, &s, &h);
+        drop(network);
+        Ok(Self::assemble(packing, s, h, bonds, hist, law, params))
+    }
+
+    fn assemble(
+        packing: &Packing,
+        s: Vec<Vec3>,
+        h: Mat3,
+        bonds: Vec<BondGeom>,
+        hist: Vec<BondHist>,
+        law: L,
+        params: DemParams,
+    ) -> Self {
+        let n = s.len();
         let mut particles = Particles {
             v: vec![Vec3::zeros(); n],
             w: vec![Vec3::zeros(); n],
@@ -138,12 +196,13 @@ impl<L: BondLaw> Engine<L> {
             law,
             params,
             cell: CellMotion::new(h),
-            adjacency: Adjacency::build(n, &bonds),
+            adjacency: Adjacency::from_ends(n, bonds.iter().map(|b| (b.i, b.j))),
             states: vec![L::State::default(); bonds.len()],
             scratch: Scratch {
                 bond_out: vec![BondOut::default(); bonds.len()],
             },
             bonds,
+            hist,
             particles,
             dt: 0.0,
             energies: Energies::default(),
@@ -152,13 +211,14 @@ impl<L: BondLaw> Engine<L> {
             fresh_velocities: false,
         };
         e.dt = e.critical_time_step() * params.safety;
-        Ok(e)
+        e
     }
 
     /// The critical step `2/ω_max` of the current bonds (without safety).
     pub fn critical_time_step(&self) -> f64 {
         let (eb, gb) = self.law.moduli();
-        critical_time_step(&self.particles, &self.bonds, eb, gb)
+        let bonds = self.bonds.iter().map(|b| (b.i, b.j, b.area, b.l0));
+        critical_time_step_of(&self.particles, bonds, eb, gb)
     }
 
     /// Time step in use (s).
@@ -235,9 +295,16 @@ impl<L: BondLaw> Engine<L> {
         &self.particles
     }
 
-    /// Bonds, sorted by `(i, j)`.
-    pub fn bonds(&self) -> &[BondData] {
-        &self.bonds
+    /// Bonds in the network's order (sorted by `(i, j)` for a built
+    /// network), as a copy: the engine stores their constant geometry and
+    /// their history apart.
+    pub fn bonds(&self) -> Vec<BondData> {
+        join_bonds(&self.bonds, &self.hist)
+    }
+
+    /// Number of bonds.
+    pub fn bond_count(&self) -> usize {
+        self.bonds.len()
     }
 
     /// Law states, one per bond.
@@ -297,9 +364,8 @@ impl<L: BondLaw> Engine<L> {
         {
             *x = r * *x;
         }
-        for b in &mut self.bonds {
-            b.branch = r * b.branch;
-            b.shear = r * b.shear;
+        for b in &mut self.hist {
+            *b = BondHist::new(r * b.branch, r * b.shear);
         }
         if let Some(p) = &mut self.pending {
             p.virial = r * p.virial * r.transpose();
@@ -327,10 +393,11 @@ impl<L: BondLaw> Engine<L> {
         let (s, w) = (&self.particles.s, &self.particles.w);
         let partials: Vec<BondPartial> = self
             .bonds
-            .par_chunks_mut(CHUNK)
+            .par_chunks(CHUNK)
+            .zip(self.hist.par_chunks_mut(CHUNK))
             .zip(self.states.par_chunks_mut(CHUNK))
             .zip(self.scratch.bond_out.par_chunks_mut(CHUNK))
-            .map(|((b, st), o)| bond_chunk(law, &h, s, w, rot_dt, b, st, o))
+            .map(|(((g, b), st), o)| bond_chunk(law, &h, s, w, rot_dt, g, b, st, o))
             .collect();
         let mut bp = BondPartial::empty();
         for p in &partials {

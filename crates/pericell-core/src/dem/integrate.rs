@@ -41,13 +41,8 @@ impl ParticlePartial {
 #[inline]
 fn damping_force(f: &Vec3, v: &Vec3, lambda: f64) -> Vec3 {
     Vec3::from_fn(|c, _| {
-        let sv = if v[c] > 0.0 {
-            1.0
-        } else if v[c] < 0.0 {
-            -1.0
-        } else {
-            0.0
-        };
+        // 1, −1 or 0 without a branch (velocity signs are unpredictable).
+        let sv = f64::from(u8::from(v[c] > 0.0)) - f64::from(u8::from(v[c] < 0.0));
         -lambda * sv * f[c].abs()
     })
 }
@@ -82,11 +77,9 @@ pub(crate) fn particle_chunk(
         let (a, b) = (adj.start[pid] as usize, adj.start[pid + 1] as usize);
         for &e in &adj.entries[a..b] {
             let o = &out[(e >> 1) as usize];
-            if e & 1 == 0 {
-                f += o.force;
-            } else {
-                f -= o.force;
-            }
+            // `f + (−1)·x` is exactly `f − x`: no unpredictable branch.
+            let sign = [1.0, -1.0][(e & 1) as usize];
+            f += o.force * sign;
             t += o.torque;
         }
         p.unbalanced_sum += f.norm();
