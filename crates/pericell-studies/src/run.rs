@@ -258,10 +258,11 @@ fn snapshot<L: BondLaw>(engine: &Engine<L>, radii: &[f64]) -> Result<Snapshot, C
     let cell = PeriodicCell::new(h)?;
     let positions = engine.positions_wrapped();
     let s = &engine.particles().s;
-    let mut segments = Vec::with_capacity(engine.bonds().len());
-    let mut damage = Vec::with_capacity(engine.bonds().len());
-    let mut ends = Vec::with_capacity(engine.bonds().len());
-    let mut normal_stress = Vec::with_capacity(engine.bonds().len());
+    let nb = engine.bond_count();
+    let mut segments = Vec::with_capacity(nb);
+    let mut damage = Vec::with_capacity(nb);
+    let mut ends = Vec::with_capacity(nb);
+    let mut normal_stress = Vec::with_capacity(nb);
     let forces = engine.bond_forces();
     for (k, b) in engine.bonds().iter().enumerate() {
         let branch = h * (s[b.j as usize] + b.shift - s[b.i as usize]);
