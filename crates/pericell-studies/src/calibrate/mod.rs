@@ -1134,6 +1134,7 @@ pub fn run_calibration(
     // finds every reachable target within tolerance.
     let mut staged_ok = false;
     let mut comp_jac: Option<Vec<f64>> = None;
+    let mut comp_limits: Vec<(Quantity, Limit)> = Vec::new();
     for cycle in 0..3 {
         let cells_first: Vec<(CellKind, u64, f64)> = comp_cells
             .iter()
@@ -1153,7 +1154,7 @@ pub fn run_calibration(
             });
             break;
         }
-        if cal.infeasible.contains(&Quantity::Compressive) || used >= budget {
+        if used >= budget {
             break;
         }
         if cycle == 0 && want_biaxial && rec.responses.biaxial_peak == Some(false) {
@@ -1246,6 +1247,9 @@ pub fn run_calibration(
             evaluations: evals,
             end: Some(res.end),
         });
+        // Candidate limits: confirmed only if they still hold after the
+        // last cycle (f_c/f_t also moves with εf, which the tension fit sets).
+        comp_limits.clear();
         if res.end != SearchEnd::Converged && !res.best.good_enough {
             let ft = targets.targets.tensile_strength.value;
             for (q, r) in shape.iter().zip(&res.best.residual) {
@@ -1277,13 +1281,15 @@ pub fn run_calibration(
                         "f_bc/f_c could not be matched within 3° ≤ φ ≤ 72° (closest {y:.3})"
                     ),
                 };
-                limits.push(Limit {
-                    quantity: q.key(targets).into(),
-                    target: v,
-                    closest: y,
-                    reason,
-                });
-                cal.infeasible.push(*q);
+                comp_limits.push((
+                    *q,
+                    Limit {
+                        quantity: q.key(targets).into(),
+                        target: v,
+                        closest: y,
+                        reason,
+                    },
+                ));
             }
         }
         // Tension again at the new cohesion (it also carries part of f_t).
@@ -1309,11 +1315,22 @@ pub fn run_calibration(
     let fit_phi = want_biaxial && !cal.infeasible.contains(&Quantity::Biaxial);
     let nvar = if fit_phi { 4 } else { 3 };
     {
-        let qs = cal.active();
         let (rec, _) = cal.evaluate("joint", &p, &joint_cells)?;
         if !staged_ok {
             used += 1;
         }
+        // A compression target the cycles could not reach and that is still
+        // out of tolerance here is a limit.
+        for (q, l) in comp_limits.drain(..) {
+            let (v, tol, _) = cal.target(q).expect("target");
+            let still =
+                Calibrator::response(&rec.responses, q).is_none_or(|y| ((y - v) / v).abs() > tol);
+            if still && !staged_ok {
+                limits.push(l);
+                cal.infeasible.push(q);
+            }
+        }
+        let qs = cal.active();
         let (m, ok) = cal.misfit(&rec.responses, &qs);
         let e0 = Evaluation {
             residual: vec![],
