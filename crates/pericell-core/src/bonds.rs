@@ -2,7 +2,7 @@
 //! distance, through the periodic boundary, is below `I_r (r_i + r_j)`
 //! (`2 r I_r` for equal spheres).
 
-use crate::{neighbors::pairs_within, CoreError, Mat3, Packing, Vec3};
+use crate::{neighbors::pairs_within_map, CoreError, Mat3, Packing, Vec3};
 use serde::{Deserialize, Serialize};
 
 /// One bond between spheres `i < j`; the branch vector is
@@ -65,12 +65,21 @@ impl BondNetwork {
         }
         let rad = packing.radii();
         let max_cut = 2.0 * packing.max_radius() * interaction_ratio;
-        let pairs = pairs_within(packing.cell(), packing.positions(), max_cut, |i, j| {
-            interaction_ratio * (rad[i] + rad[j])
-        })?;
-        let bonds = pairs
-            .into_iter()
-            .map(|(i, j, shift, b)| {
+        let empty = Bond {
+            i: 0,
+            j: 0,
+            shift: [0; 3],
+            length: 0.0,
+            normal: Vec3::zeros(),
+            area: 0.0,
+        };
+        let bonds = pairs_within_map(
+            packing.cell(),
+            packing.positions(),
+            max_cut,
+            |i, j| interaction_ratio * (rad[i] + rad[j]),
+            empty,
+            |(i, j, shift, b)| {
                 let length = b.norm();
                 let rmin = rad[i as usize].min(rad[j as usize]);
                 Bond {
@@ -81,8 +90,8 @@ impl BondNetwork {
                     normal: b / length,
                     area: std::f64::consts::PI * rmin * rmin,
                 }
-            })
-            .collect();
+            },
+        )?;
         Ok(Self {
             interaction_ratio,
             bonds,

@@ -116,6 +116,31 @@ pub fn pairs_within(
     max_cutoff: f64,
     cutoff: impl Fn(usize, usize) -> f64 + Sync,
 ) -> Result<Vec<ImagePair>, CoreError> {
+    pairs_within_map(
+        cell,
+        positions,
+        max_cutoff,
+        cutoff,
+        (0, 0, [0; 3], Vec3::zeros()),
+        |p| p,
+    )
+}
+
+/// Particles per parallel task of [`pairs_within_map`].
+const PAIR_CHUNK: usize = 256;
+
+/// [`pairs_within`] with each pair mapped by `map`, written straight into
+/// an output of the exact size (a counting pass first), so no per-particle
+/// buffers or list of pairs exist beside the result. `fill` only
+/// initialises the output; every element is overwritten.
+pub fn pairs_within_map<T: Clone + Send + Sync>(
+    cell: &PeriodicCell,
+    positions: &[Vec3],
+    max_cutoff: f64,
+    cutoff: impl Fn(usize, usize) -> f64 + Sync,
+    fill: T,
+    map: impl Fn(ImagePair) -> T + Sync,
+) -> Result<Vec<T>, CoreError> {
     use rayon::prelude::*;
     let frac: Vec<Vec3> = positions
         .iter()
@@ -123,26 +148,54 @@ pub fn pairs_within(
         .collect();
     let list = CellList::new(cell, &frac, max_cutoff)?;
     let h = *cell.h();
-    let per_particle: Vec<Vec<ImagePair>> = (0..positions.len())
+    // Pairs (j > i) of particle i, in candidate order.
+    let visit = |i: usize, f: &mut dyn FnMut(u32, [i32; 3], Vec3)| {
+        let si = frac[i];
+        list.for_each_candidate(i, |j, k| {
+            if j <= i {
+                return;
+            }
+            let b = h * (frac[j] + shift_vec(k) - si);
+            let c = cutoff(i, j);
+            if b.norm_squared() < c * c {
+                f(j as u32, k, b);
+            }
+        });
+    };
+    let n = positions.len();
+    let counts: Vec<usize> = (0..n.div_ceil(PAIR_CHUNK))
         .into_par_iter()
-        .map(|i| {
-            let mut out = Vec::new();
-            let si = frac[i];
-            list.for_each_candidate(i, |j, k| {
-                if j <= i {
-                    return;
-                }
-                let b = h * (frac[j] + shift_vec(k) - si);
-                let c = cutoff(i, j);
-                if b.norm_squared() < c * c {
-                    out.push((i as u32, j as u32, k, b));
-                }
-            });
-            out.sort_by_key(|p| p.1);
-            out
+        .map(|c| {
+            let mut m = 0;
+            for i in c * PAIR_CHUNK..((c + 1) * PAIR_CHUNK).min(n) {
+                visit(i, &mut |_, _, _| m += 1);
+            }
+            m
         })
         .collect();
-    Ok(per_particle.into_iter().flatten().collect())
+    let total = counts.iter().sum();
+    let mut out = vec![fill; total];
+    let mut slices = Vec::with_capacity(counts.len());
+    let mut rest = out.as_mut_slice();
+    for &m in &counts {
+        let (a, b) = rest.split_at_mut(m);
+        slices.push(a);
+        rest = b;
+    }
+    slices.into_par_iter().enumerate().for_each(|(c, dst)| {
+        let mut buf: Vec<(u32, [i32; 3], Vec3)> = Vec::new();
+        let mut at = 0;
+        for i in c * PAIR_CHUNK..((c + 1) * PAIR_CHUNK).min(n) {
+            buf.clear();
+            visit(i, &mut |j, k, b| buf.push((j, k, b)));
+            buf.sort_by_key(|p| p.0);
+            for &(j, k, b) in &buf {
+                dst[at] = map((i as u32, j, k, b));
+                at += 1;
+            }
+        }
+    });
+    Ok(out)
 }
 
 #[cfg(test)]
