@@ -11,7 +11,10 @@
 //! Laws are used through static dispatch (`Engine<L: BondLaw>`), so the hot
 //! loop has no virtual calls.
 
-use crate::{CoreError, Vec3};
+use crate::{
+    dem::pair::{select, F2, V2},
+    CoreError, Vec3,
+};
 use serde::{de::DeserializeOwned, Deserialize, Serialize};
 use std::fmt::Debug;
 
@@ -51,6 +54,24 @@ pub trait BondLaw: Send + Sync + Clone + Debug {
         eps_n: f64,
         shear: &mut Vec3,
     ) -> BondResponse;
+    /// Two bonds at once: the default runs [`BondLaw::update_prepared`] on
+    /// each; a law may override it with a two-lane form that gives bitwise
+    /// the same results.
+    #[inline]
+    fn update_prepared_pair(
+        &self,
+        prepared: &Self::Prepared,
+        states: &mut [Self::State; 2],
+        eps_n: [f64; 2],
+        shear: &mut [Vec3; 2],
+    ) -> [BondResponse; 2] {
+        let [s0, s1] = states;
+        let [h0, h1] = shear;
+        [
+            self.update_prepared(prepared, s0, eps_n[0], h0),
+            self.update_prepared(prepared, s1, eps_n[1], h1),
+        ]
+    }
     /// Update `state` for normal strain `eps_n` and trial elastic shear
     /// strain `shear` (overwritten with the elastic shear strain after the
     /// return).
@@ -261,6 +282,55 @@ impl BondLaw for DamagePlasticLaw {
         out.shear = st_vec;
         out.stored = stored_n + st_vec.norm_squared() * prep.half_inv_shear;
         out
+    }
+
+    /// Both bonds in the common regime (no damage growth, inside the yield
+    /// surface) in two lanes, the operations of `update_prepared` in the
+    /// same order; any other case goes through `update_prepared`.
+    #[inline]
+    fn update_prepared_pair(
+        &self,
+        prep: &DamagePlasticPrepared,
+        st: &mut [DamageState; 2],
+        eps_n: [f64; 2],
+        shear: &mut [Vec3; 2],
+    ) -> [BondResponse; 2] {
+        let grows = |s: &DamageState, e: f64| {
+            e > s.kappa && s.omega < 1.0 && (e > self.eps0 || s.omega != 0.0)
+        };
+        if !(grows(&st[0], eps_n[0]) | grows(&st[1], eps_n[1])) {
+            let e = F2::splat(self.young);
+            let eps = F2(eps_n);
+            let one = F2::splat(1.0);
+            let intact = one - F2::new(st[0].omega, st[1].omega);
+            let modulus = select(eps.gt(F2::splat(0.0)), intact * e, e);
+            let sn = modulus * eps;
+            let stored_n = F2::splat(0.5) * sn * eps;
+            let sv = V2::new(&shear[0], &shear[1]).scale(F2::splat(self.shear));
+            let radius = (F2::splat(self.cohesion) * intact - sn * F2::splat(prep.tan_friction))
+                .max(F2::splat(0.0));
+            let trial2 = sv.dot(&sv);
+            let yields = trial2.gt(radius * radius);
+            if !((yields[0] | yields[1]) && self.shear > 0.0) {
+                for (s, &e) in st.iter_mut().zip(&eps_n) {
+                    s.kappa = if e > s.kappa { e } else { s.kappa };
+                }
+                let stored = stored_n + trial2 * F2::splat(prep.half_inv_shear);
+                return [0, 1].map(|k| BondResponse {
+                    normal: sn.0[k],
+                    shear: sv.lane(k),
+                    stored: stored.0[k],
+                    damage_dissipation: 0.0,
+                    plastic_dissipation: 0.0,
+                });
+            }
+        }
+        let [s0, s1] = st;
+        let [h0, h1] = shear;
+        [
+            self.update_prepared(prep, s0, eps_n[0], h0),
+            self.update_prepared(prep, s1, eps_n[1], h1),
+        ]
     }
 
     #[inline]

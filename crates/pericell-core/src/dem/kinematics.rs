@@ -228,21 +228,38 @@ pub(crate) fn bond_chunk<L: BondLaw>(
             shear = shear + (du - n.scale(n.dot(&du))).scale(F2::new(a.inv_l0, b.inv_l0));
             x.shear = shear;
         }
-        // 3. The law, one bond at a time.
-        for (k, (st, r)) in sb.iter_mut().zip(resp.iter_mut()).enumerate() {
-            let x = &mut pairs[k / 2];
-            let lane = k % 2;
-            let mut shear = x.shear.lane(lane);
-            *r = law.update_prepared(&prep, st, x.eps_n.0[lane], &mut shear);
-            x.shear.set_lane(lane, &shear);
-            x.normal.0[lane] = r.normal;
-            x.stress_t.set_lane(lane, &r.shear);
+        // 3. The law, two bonds at a time (the last one of an odd batch alone).
+        let mut count = |st: &L::State| {
             let om = law.damage(st);
             let intact = om <= 0.0;
             let broken = !intact && om >= 1.0;
             p.intact += intact as u64;
             p.broken += broken as u64;
             p.damaged += (!intact && !broken) as u64;
+        };
+        for (x, (sp, rp)) in pairs
+            .iter_mut()
+            .zip(sb.chunks_mut(2).zip(resp.chunks_mut(2)))
+        {
+            if let Ok(sp) = <&mut [L::State; 2]>::try_from(&mut *sp) {
+                let mut shear = [x.shear.lane(0), x.shear.lane(1)];
+                let r = law.update_prepared_pair(&prep, sp, x.eps_n.0, &mut shear);
+                x.shear = V2::new(&shear[0], &shear[1]);
+                x.normal = F2::new(r[0].normal, r[1].normal);
+                x.stress_t = V2::new(&r[0].shear, &r[1].shear);
+                rp.copy_from_slice(&r);
+                count(&sp[0]);
+                count(&sp[1]);
+            } else {
+                let st = &mut sp[0];
+                let mut shear = x.shear.lane(0);
+                let r = law.update_prepared(&prep, st, x.eps_n.0[0], &mut shear);
+                x.shear.set_lane(0, &shear);
+                x.normal.0[0] = r.normal;
+                x.stress_t.set_lane(0, &r.shear);
+                rp[0] = r;
+                count(st);
+            }
         }
         // 4. Forces, torques, new history and the sums, in bond order.
         for (k, x) in pairs[..np].iter().enumerate() {

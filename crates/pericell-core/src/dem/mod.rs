@@ -27,7 +27,7 @@ pub mod energy;
 pub mod engine;
 pub mod integrate;
 pub mod kinematics;
-mod pair;
+pub(crate) mod pair;
 pub mod params;
 pub mod state;
 pub mod timestep;

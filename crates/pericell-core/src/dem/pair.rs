@@ -45,6 +45,11 @@ impl F2 {
     pub(crate) fn sqrt(self) -> F2 {
         F2([self.0[0].sqrt(), self.0[1].sqrt()])
     }
+    /// `f64::max` per lane.
+    #[inline(always)]
+    pub(crate) fn max(self, o: F2) -> F2 {
+        F2([self.0[0].max(o.0[0]), self.0[1].max(o.0[1])])
+    }
     #[inline(always)]
     pub(crate) fn gt(self, o: F2) -> M2 {
         [self.0[0] > o.0[0], self.0[1] > o.0[1]]
