@@ -126,6 +126,30 @@ pub fn pairs_within(
     )
 }
 
+/// Calls `f(j, k, branch)` for the pairs `(i, j > i)` of particle `i`
+/// closer than `cutoff(i, j)`, in candidate order.
+#[inline]
+fn visit_pairs(
+    list: &CellList,
+    frac: &[Vec3],
+    h: &crate::Mat3,
+    cutoff: &impl Fn(usize, usize) -> f64,
+    i: usize,
+    mut f: impl FnMut(u32, [i32; 3], Vec3),
+) {
+    let si = frac[i];
+    list.for_each_candidate(i, |j, k| {
+        if j <= i {
+            return;
+        }
+        let b = h * (frac[j] + shift_vec(k) - si);
+        let c = cutoff(i, j);
+        if b.norm_squared() < c * c {
+            f(j as u32, k, b);
+        }
+    });
+}
+
 /// Particles per parallel task of [`pairs_within_map`].
 const PAIR_CHUNK: usize = 256;
 
@@ -148,27 +172,13 @@ pub fn pairs_within_map<T: Clone + Send + Sync>(
         .collect();
     let list = CellList::new(cell, &frac, max_cutoff)?;
     let h = *cell.h();
-    // Pairs (j > i) of particle i, in candidate order.
-    let visit = |i: usize, f: &mut dyn FnMut(u32, [i32; 3], Vec3)| {
-        let si = frac[i];
-        list.for_each_candidate(i, |j, k| {
-            if j <= i {
-                return;
-            }
-            let b = h * (frac[j] + shift_vec(k) - si);
-            let c = cutoff(i, j);
-            if b.norm_squared() < c * c {
-                f(j as u32, k, b);
-            }
-        });
-    };
     let n = positions.len();
     let counts: Vec<usize> = (0..n.div_ceil(PAIR_CHUNK))
         .into_par_iter()
         .map(|c| {
             let mut m = 0;
             for i in c * PAIR_CHUNK..((c + 1) * PAIR_CHUNK).min(n) {
-                visit(i, &mut |_, _, _| m += 1);
+                visit_pairs(&list, &frac, &h, &cutoff, i, |_, _, _| m += 1);
             }
             m
         })
@@ -187,7 +197,7 @@ pub fn pairs_within_map<T: Clone + Send + Sync>(
         let mut at = 0;
         for i in c * PAIR_CHUNK..((c + 1) * PAIR_CHUNK).min(n) {
             buf.clear();
-            visit(i, &mut |j, k, b| buf.push((j, k, b)));
+            visit_pairs(&list, &frac, &h, &cutoff, i, |j, k, b| buf.push((j, k, b)));
             buf.sort_by_key(|p| p.0);
             for &(j, k, b) in &buf {
                 dst[at] = map((i as u32, j, k, b));
