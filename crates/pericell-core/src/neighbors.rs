@@ -204,6 +204,9 @@ pub fn pairs_within_map<T: Clone + Send + Sync>(
                 at += 1;
             }
         }
+        // Both passes visit the same pairs (one visiting function); a
+        // placeholder left over would be a silent wrong bond.
+        assert_eq!(at, dst.len(), "pair count and fill disagree");
     });
     Ok(out)
 }
