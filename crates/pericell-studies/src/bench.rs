@@ -70,7 +70,7 @@ pub fn bench(
     progress(&format!("generating N = {n}"));
     let t0 = Instant::now();
     let (packing, _) = generate_packing(&spec, &CompactionParams::default(), &mut |_| {})?;
-    let net = BondNetwork::build(&packing, 1.5)?;
+    let first = BondNetwork::build(&packing, 1.5)?;
     let generation_seconds = t0.elapsed().as_secs_f64();
     let law = DamagePlasticLaw {
         young: 30e9,
@@ -81,14 +81,18 @@ pub fn bench(
         friction_angle: 30f64.to_radians(),
     };
     let threads = rayon::current_num_threads();
-    let nbonds = net.bonds.len();
-    let c0 = affine_stiffness(&packing, &net, law.young, law.shear);
-    // The engine keeps what it needs: the network is not held during the run.
-    drop(net);
+    let nbonds = first.bonds.len();
+    let c0 = affine_stiffness(&packing, &first, law.young, law.shear);
+    // The engine consumes the network, so none is held during a run (the
+    // peak memory is the engine's); the second case bonds the packing again.
+    let mut first = Some(first);
     let mut out = Vec::new();
     for controller in [false, true] {
         progress(&format!("N = {n}, controller {controller}: {steps} steps"));
-        let net = BondNetwork::build(&packing, 1.5)?;
+        let net = match first.take() {
+            Some(net) => net,
+            None => BondNetwork::build(&packing, 1.5)?,
+        };
         let mut eng = Engine::from_network(&packing, net, law, DemParams::default())?;
         let rate = 1.0 / 2e6;
         let t = Instant::now();

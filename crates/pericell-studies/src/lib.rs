@@ -29,4 +29,5 @@ pub mod packing_study;
 pub mod reproduce;
 pub mod run;
 pub mod size;
+pub mod stats;
 pub mod sweep;

@@ -210,16 +210,11 @@ pub fn run_packing_study(
                 .filter(|r| r.particles == n)
                 .map(|r| r.packing_fraction)
                 .collect();
-            let mean = v.iter().sum::<f64>() / v.len() as f64;
-            let var = if v.len() > 1 {
-                v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (v.len() - 1) as f64
-            } else {
-                0.0
-            };
+            let (mean, std) = crate::stats::mean_std(&v);
             PackingStats {
                 particles: n,
                 mean,
-                std: var.sqrt(),
+                std,
             }
         })
         .collect();

@@ -401,22 +401,12 @@ struct Calibrator<'a> {
     logged: Vec<EvaluationRecord>,
     log: std::fs::File,
     memo: HashMap<String, CellResult>,
+    /// Every evaluation of this invocation, replayed or new, in order.
+    history: Vec<EvaluationRecord>,
     index: usize,
-    new_runs: usize,
     interrupt_after: Option<usize>,
     infeasible: Vec<Quantity>,
     progress: &'a mut (dyn FnMut(&str) + Send),
-}
-
-pub(crate) fn mean_std(v: &[f64]) -> (f64, f64) {
-    let n = v.len() as f64;
-    let m = v.iter().sum::<f64>() / n;
-    let s = if v.len() > 1 {
-        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
-    } else {
-        0.0
-    };
-    (m, s)
 }
 
 impl Calibrator<'_> {
@@ -424,14 +414,9 @@ impl Calibrator<'_> {
         let t = &self.t.targets;
         match q {
             Quantity::Tensile => Some(t.tensile_strength),
-            Quantity::Softening => {
-                t.fracture_energy
-                    .or(t.softening_strain.map(|s| targets::Target {
-                        value: s.value,
-                        tolerance: s.tolerance,
-                        weight: s.weight,
-                    }))
-            }
+            Quantity::Softening => t
+                .fracture_energy
+                .or(t.softening_strain.map(|s| s.as_target())),
             Quantity::Compressive => Some(t.compressive_strength),
             Quantity::Biaxial => t.biaxial_ratio,
         }
@@ -697,22 +682,21 @@ impl Calibrator<'_> {
             }
             let rec = rec.clone();
             let res = rec.runs.iter().map(|r| r.1.clone()).collect();
+            self.history.push(rec.clone());
             return Ok((rec, res));
         }
         let batch = self.dir.join("runs").join(format!("e{index:03}-{stage}"));
+        let keys: Vec<String> = cells.iter().map(|c| Self::key(p, c.0, c.1, c.2)).collect();
+        // Cells not known yet, each once, with their keys.
         let mut members = Vec::new();
-        let mut names = Vec::new();
-        for &(kind, seed, angle) in cells {
-            let key = Self::key(p, kind, seed, angle);
-            let name = format!("{}-s{seed}-{}", kind.name(), member_name(angle));
-            names.push((key.clone(), name.clone()));
-            if !self.memo.contains_key(&key)
-                && !members.iter().any(|m: &SweepMember| m.name == name)
-            {
+        let mut member_keys: Vec<&String> = Vec::new();
+        for (&(kind, seed, angle), key) in cells.iter().zip(&keys) {
+            if !self.memo.contains_key(key) && !member_keys.contains(&key) {
                 members.push(SweepMember {
-                    name,
+                    name: format!("{}-s{seed}-{}", kind.name(), member_name(angle)),
                     config: self.cell_config(p, kind, seed, angle),
                 });
+                member_keys.push(key);
             }
         }
         (self.progress)(&format!(
@@ -723,18 +707,20 @@ impl Calibrator<'_> {
         let new_runs = members.len();
         if !members.is_empty() {
             let sweep = run_sweep(&members, &batch, &SweepOptions::default(), &mut |_| {})?;
-            for m in sweep.members {
+            // The sweep returns its members in the order given.
+            for (m, key) in sweep.members.into_iter().zip(member_keys) {
                 let s = m.outcome?;
                 let &(kind, seed, angle) = cells
                     .iter()
-                    .find(|c| format!("{}-s{}-{}", c.0.name(), c.1, member_name(c.2)) == m.name)
-                    .expect("member of a cell");
+                    .zip(&keys)
+                    .find(|(_, k)| *k == key)
+                    .expect("member of a cell")
+                    .0;
                 let r = self.cell_result(kind, seed, angle, &m.dir, &s)?;
-                self.memo.insert(Self::key(p, kind, seed, angle), r);
+                self.memo.insert(key.clone(), r);
             }
         }
-        self.new_runs += new_runs;
-        let results: Vec<CellResult> = names.iter().map(|(k, _)| self.memo[k].clone()).collect();
+        let results: Vec<CellResult> = keys.iter().map(|k| self.memo[k].clone()).collect();
         let responses = responses_of(&results, self.t.targets.fracture_energy.is_some());
         let measured: Vec<Quantity> = self
             .active()
@@ -746,11 +732,7 @@ impl Calibrator<'_> {
             index,
             stage: stage.to_string(),
             parameters: *p,
-            runs: names
-                .iter()
-                .map(|(k, _)| k.clone())
-                .zip(results.iter().cloned())
-                .collect(),
+            runs: keys.into_iter().zip(results.iter().cloned()).collect(),
             responses,
             misfit,
             within_tolerance: within,
@@ -762,6 +744,7 @@ impl Calibrator<'_> {
         self.log
             .flush()
             .map_err(|e| io_err("write", &self.dir, e))?;
+        self.history.push(rec.clone());
         if let Some(n) = self.interrupt_after {
             if self.index >= n {
                 return Err(RunError::Interrupted { after: self.index });
@@ -1058,7 +1041,7 @@ pub fn run_calibration(
         log,
         memo,
         index: 0,
-        new_runs: 0,
+        history: Vec::new(),
         interrupt_after: options.interrupt_after,
         infeasible: Vec::new(),
         progress,
@@ -1445,12 +1428,7 @@ pub fn run_calibration(
     // Summary.
     let params = p;
     let statics = static_constants(targets, &pk, &params)?;
-    // The whole log: replayed and new evaluations.
-    let text = std::fs::read_to_string(&log_path).map_err(|e| io_err("read", &log_path, e))?;
-    let history: Vec<EvaluationRecord> = text
-        .lines()
-        .filter_map(|l| serde_json::from_str(l).ok())
-        .collect();
+    let history = std::mem::take(&mut cal.history);
     let infeasible = cal.infeasible.clone();
     let mut summary = report::summarize(
         targets,
@@ -1469,15 +1447,8 @@ pub fn run_calibration(
         pk[0].2.cell().volume().cbrt(),
         t0.elapsed().as_secs_f64(),
     );
-    let files = report::write_outputs(
-        dir,
-        targets,
-        &mut summary,
-        &history,
-        &final_cells,
-        &envelope,
-    )?;
-    summary.files = files;
+    summary.files =
+        report::write_outputs(dir, targets, &summary, &history, &final_cells, &envelope)?;
     summary.seconds = t0.elapsed().as_secs_f64();
     write_json(dir.join("calibration.json"), &summary)?;
     Ok(CalibrationOutcome {

@@ -3,14 +3,14 @@
 //! `report.html`.
 
 use super::{
-    mean_std, Achieved, CalibrationSummary, CellKind, CellResult, EvaluationRecord, Limit,
-    MicroParameters, Orientations, Quantity, StageSummary, TargetValue, TargetsFile,
-    CALIBRATION_VERSION,
+    Achieved, CalibrationSummary, CellKind, CellResult, EvaluationRecord, Limit, MicroParameters,
+    Orientations, Quantity, StageSummary, TargetValue, TargetsFile, CALIBRATION_VERSION,
 };
 use crate::envelope::{envelope_polygon, EnvelopeReport};
 use crate::orientation::drive_curve;
 use crate::reproduce::esc;
 use crate::run::RunError;
+use crate::stats::mean_std;
 use pericell_io::{write_text_atomic, Figure, LinePlot, Panel, Series, SeriesStyle};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -125,7 +125,7 @@ pub(super) fn summarize(
         let v = per(&|s| cell(CellKind::Tension, s).and_then(|c| c.softening_strain));
         put(
             "softening_strain",
-            (g.value, g.tolerance, g.weight),
+            tri(&g.as_target()),
             !infeasible.contains(&Quantity::Softening),
             achieved(v, g.value, g.tolerance, false),
         );
@@ -373,7 +373,7 @@ fn rel(dir: &Path, f: &Path) -> String {
 pub(super) fn write_outputs(
     dir: &Path,
     t: &TargetsFile,
-    s: &mut CalibrationSummary,
+    s: &CalibrationSummary,
     history: &[EvaluationRecord],
     cells: &[CellResult],
     env: &Option<EnvelopeReport>,
@@ -571,6 +571,5 @@ pub(super) fn write_outputs(
     files.extend(envf);
     files.push(dir.join("evaluations.jsonl"));
     files.push(dir.join("calibration.json"));
-    s.files = files.clone();
     Ok(files)
 }

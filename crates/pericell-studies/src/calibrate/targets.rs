@@ -60,6 +60,17 @@ pub struct SofteningStrain {
     pub weight: f64,
 }
 
+impl SofteningStrain {
+    /// Its value, tolerance and weight as a plain [`Target`].
+    pub fn as_target(&self) -> Target {
+        Target {
+            value: self.value,
+            tolerance: self.tolerance,
+            weight: self.weight,
+        }
+    }
+}
+
 /// `[targets]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -315,12 +326,7 @@ impl TargetsFile {
         match (&t.fracture_energy, &t.softening_strain) {
             (Some(g), None) => check("fracture_energy", g, 0.0, f64::INFINITY)?,
             (None, Some(s)) => {
-                let tg = Target {
-                    value: s.value,
-                    tolerance: s.tolerance,
-                    weight: s.weight,
-                };
-                check("softening_strain", &tg, 0.0, 1.0)?;
+                check("softening_strain", &s.as_target(), 0.0, 1.0)?;
                 if !(s.fraction > 0.0 && s.fraction < 1.0) {
                     return Err(err(
                         "targets.softening_strain.fraction",
