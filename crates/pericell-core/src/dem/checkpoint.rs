@@ -113,6 +113,7 @@ impl<L: BondLaw> Engine<L> {
             adjacency: Adjacency::from_ends(n, bonds.iter().map(|b| (b.i, b.j))),
             scratch: Scratch {
                 bond_out: vec![BondOut::default(); bonds.len()],
+                ..Default::default()
             },
             particles,
             bonds,

@@ -200,6 +200,7 @@ impl<L: BondLaw> Engine<L> {
             states: vec![L::State::default(); bonds.len()],
             scratch: Scratch {
                 bond_out: vec![BondOut::default(); bonds.len()],
+                ..Default::default()
             },
             bonds,
             hist,
@@ -411,7 +412,8 @@ impl<L: BondLaw> Engine<L> {
         }
         // 2. Particles: gather, damp, integrate.
         let lambda = self.params.damping;
-        let (adj, out) = (&self.adjacency, &self.scratch.bond_out);
+        self.scratch.refresh_kicks(&self.particles, dt);
+        let (adj, out, kick) = (&self.adjacency, &self.scratch.bond_out, &self.scratch.kick);
         let pt = &mut self.particles;
         let pp: Vec<ParticlePartial> =
             pt.s.par_chunks_mut(CHUNK)
@@ -419,8 +421,9 @@ impl<L: BondLaw> Engine<L> {
                 .zip(pt.w.par_chunks_mut(CHUNK))
                 .zip(pt.mass.par_chunks(CHUNK))
                 .zip(pt.inertia.par_chunks(CHUNK))
+                .zip(kick.par_chunks(CHUNK))
                 .enumerate()
-                .map(|(c, ((((s, v), w), mass), inertia))| {
+                .map(|(c, (((((s, v), w), mass), inertia), kick))| {
                     let chunk = ParticleChunk {
                         first: c * CHUNK,
                         s,
@@ -428,6 +431,7 @@ impl<L: BondLaw> Engine<L> {
                         w,
                         mass,
                         inertia,
+                        kick,
                     };
                     particle_chunk(chunk, adj, out, &h_inv, dt, lambda)
                 })

@@ -2,7 +2,7 @@
 //! particles, parallel, no atomics).
 //!
 //! Each particle sums its bonds' forces in the fixed order of its
-//! adjacency list. Non-viscous local damping acts per component on the
+//! adjacency lists: the bonds where it is `i`, minus those where it is `j`. Non-viscous local damping acts per component on the
 //! fluctuation: `F_d = −λ sign(v) |F|` (the same for torques and `ω`).
 //! Then `v_{n+½} = v_{n−½} + (F + F_d) dt/m`, `s += H⁻¹ v_{n+½} dt`.
 //!
@@ -55,6 +55,8 @@ pub(crate) struct ParticleChunk<'a> {
     pub w: &'a mut [Vec3],
     pub mass: &'a [f64],
     pub inertia: &'a [f64],
+    /// `(dt/m, dt/I)`.
+    pub kick: &'a [[f64; 2]],
 }
 
 /// Gathers, damps and integrates one chunk of particles.
@@ -73,23 +75,33 @@ pub(crate) fn particle_chunk(
     for k in 0..c.s.len() {
         let pid = c.first + k;
         let mut f = Vec3::zeros();
+        let mut f_j = Vec3::zeros();
         let mut t = Vec3::zeros();
-        let (a, b) = (adj.start[pid] as usize, adj.start[pid + 1] as usize);
-        for &e in &adj.entries[a..b] {
-            let o = &out[(e >> 1) as usize];
-            // `f + (−1)·x` is exactly `f − x`: no unpredictable branch.
-            let sign = [1.0, -1.0][(e & 1) as usize];
-            f += o.force * sign;
+        let (a, m, b) = (
+            adj.start[pid] as usize,
+            adj.split[pid] as usize,
+            adj.start[pid + 1] as usize,
+        );
+        for &e in &adj.entries[a..m] {
+            let o = &out[e as usize];
+            f += o.force;
             t += o.torque;
         }
+        for &e in &adj.entries[m..b] {
+            let o = &out[e as usize];
+            f_j += o.force;
+            t += o.torque;
+        }
+        let f = f - f_j;
         p.unbalanced_sum += f.norm();
         let (m, inertia) = (c.mass[k], c.inertia[k]);
         let v0 = c.v[k];
         let w0 = c.w[k];
         let fd = damping_force(&f, &v0, lambda);
         let td = damping_force(&t, &w0, lambda);
-        let v1 = v0 + (f + fd) * (dt / m);
-        let w1 = w0 + (t + td) * (dt / inertia);
+        let [kv, kw] = c.kick[k];
+        let v1 = v0 + (f + fd) * kv;
+        let w1 = w0 + (t + td) * kw;
         p.kinetic += 0.5 * (m * v0.dot(&v1) + inertia * w0.dot(&w1));
         p.damping -= 0.5 * dt * (fd.dot(&(v0 + v1)) + td.dot(&(w0 + w1)));
         p.finite &= v1.iter().chain(w1.iter()).all(|x| x.is_finite());

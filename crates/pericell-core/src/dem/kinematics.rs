@@ -8,8 +8,8 @@
 //! exactly. Before adding `(I − nn) Δu / l0`, the stored elastic shear
 //! strain is carried with the bond frame: the minimal rotation taking the
 //! old normal to the new one, then the mean twist `½(ω_i + ω_j)·n dt`
-//! about `n`, then re-projection on the tangent plane keeping its
-//! magnitude. A rigid motion of a pair thus gives no strain.
+//! about `n` (both exact rotations, see [`carry_shear`]). A rigid motion
+//! of a pair thus gives no strain.
 
 #[cfg(test)]
 use super::state::BondData;
@@ -70,36 +70,25 @@ impl BondPartial {
 }
 
 /// Carries the elastic shear strain `u` (⊥ `n_old`) to the frame of
-/// `n_new`, twisted by `twist` radians about `n_new`, keeping its magnitude.
+/// `n_new`, twisted by `twist` radians about `n_new`.
+///
+/// The minimal rotation taking `a = n_old` to `b = n_new` is
+/// `R = I − (a+b)(a+b)ᵀ/(1+a·b) + 2 b aᵀ`; on `u ⊥ a` it is
+/// `R u = u − (a+b) (u·b)/(1+a·b)`, exact and norm-preserving. A normal
+/// component `ε a` left by round-off maps to `ε (a − b)/2`, so it never
+/// grows. The twist is a rotation about `b` with `sin, cos` to second
+/// order below [`SMALL_TWIST`] (norm error `θ⁴/8 < 2e-17`).
 #[inline]
 #[cfg(test)]
 pub(crate) fn carry_shear(u: Vec3, n_old: &Vec3, n_new: &Vec3, twist: f64) -> Vec3 {
-    let mag2 = u.norm_squared();
-    if mag2 == 0.0 {
-        return u;
-    }
-    // Minimal rotation n_old → n_new (Rodrigues with c = n_old × n_new).
-    let c = n_old.cross(n_new);
     let d = n_old.dot(n_new);
-    let cu = c.cross(&u);
-    let mut r = u + cu + c.cross(&cu) * (1.0 / (1.0 + d));
-    if twist != 0.0 {
-        // Per-step twists are tiny; the magnitude is restored below, so the
-        // second-order rotation is exact to O(φ³).
-        let (sn, cs) = if twist.abs() < 1e-3 {
-            (twist, 1.0 - 0.5 * twist * twist)
-        } else {
-            twist.sin_cos()
-        };
-        r = r * cs + n_new.cross(&r) * sn;
-    }
-    r -= n_new * n_new.dot(&r);
-    let m2 = r.norm_squared();
-    if m2 > 0.0 {
-        r *= (mag2 / m2).sqrt();
-    }
-    r
+    let r = u - (n_old + n_new) * (u.dot(n_new) / (1.0 + d));
+    let (sn, cs) = twist_sin_cos(twist);
+    r * cs + n_new.cross(&r) * sn
 }
+
+/// Twists below this (radians per step) use `sin θ ≈ θ`, `cos θ ≈ 1 − θ²/2`.
+const SMALL_TWIST: f64 = 1e-4;
 
 /// Bonds per batch of the phased bond pass (even). Each phase is a short
 /// loop over the batch, so the out-of-order core overlaps many bonds' long
@@ -130,7 +119,7 @@ fn pair_of<T>(b: &[T], k: usize) -> (&T, &T) {
 /// `sin, cos` of a twist angle as in [`carry_shear`].
 #[inline]
 fn twist_sin_cos(t: f64) -> (f64, f64) {
-    if t.abs() < 1e-3 {
+    if t.abs() < SMALL_TWIST {
         (t, 1.0 - 0.5 * t * t)
     } else {
         t.sin_cos()
@@ -140,28 +129,18 @@ fn twist_sin_cos(t: f64) -> (f64, f64) {
 /// [`carry_shear`] for two bonds (bitwise the same per lane).
 #[inline(always)]
 fn carry_shear2(u: V2, n_old: &V2, n_new: &V2, twist: F2) -> V2 {
-    let mag2 = u.dot(&u);
-    let c = n_old.cross(n_new);
+    let one = F2::splat(1.0);
     let d = n_old.dot(n_new);
-    let cu = c.cross(&u);
-    let mut r = u + cu + c.cross(&cu).scale(F2::splat(1.0) / (F2::splat(1.0) + d));
+    let r = u - (*n_old + *n_new).scale(u.dot(n_new) / (one + d));
     let t = twist.0;
-    let (sn, cs) = if t[0].abs() < 1e-3 && t[1].abs() < 1e-3 {
-        let half = F2::splat(0.5);
-        (twist, F2::splat(1.0) - half * twist * twist)
+    let (sn, cs) = if t[0].abs() < SMALL_TWIST && t[1].abs() < SMALL_TWIST {
+        (twist, one - F2::splat(0.5) * twist * twist)
     } else {
         let (s0, c0) = twist_sin_cos(t[0]);
         let (s1, c1) = twist_sin_cos(t[1]);
         (F2::new(s0, s1), F2::new(c0, c1))
     };
-    let zero = F2::splat(0.0);
-    let twisted = r.scale(cs) + n_new.cross(&r).scale(sn);
-    let turn = [t[0] != 0.0, t[1] != 0.0];
-    r = V2::select(turn, twisted, r);
-    r = r - n_new.scale(n_new.dot(&r));
-    let m2 = r.dot(&r);
-    r = V2::select(m2.gt(zero), r.scale((mag2 / m2).sqrt()), r);
-    V2::select(mag2.eq(zero), u, r)
+    r.scale(cs) + n_new.cross(&r).scale(sn)
 }
 
 /// Updates one chunk of bonds at the cell `h`, writing forces into `out`.

@@ -54,10 +54,6 @@ impl F2 {
     pub(crate) fn gt(self, o: F2) -> M2 {
         [self.0[0] > o.0[0], self.0[1] > o.0[1]]
     }
-    #[inline(always)]
-    pub(crate) fn eq(self, o: F2) -> M2 {
-        [self.0[0] == o.0[0], self.0[1] == o.0[1]]
-    }
 }
 
 /// `m ? a : b` per lane.
@@ -116,14 +112,6 @@ impl V2 {
             x: self.y * b.z - self.z * b.y,
             y: self.z * b.x - self.x * b.z,
             z: self.x * b.y - self.y * b.x,
-        }
-    }
-    #[inline(always)]
-    pub(crate) fn select(m: M2, a: V2, b: V2) -> V2 {
-        V2 {
-            x: select(m, a.x, b.x),
-            y: select(m, a.y, b.y),
-            z: select(m, a.z, b.z),
         }
     }
 }

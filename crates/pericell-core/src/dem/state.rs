@@ -164,48 +164,52 @@ pub(crate) fn join_bonds(geom: &[BondGeom], hist: &[BondHist]) -> Vec<BondData> 
         .collect()
 }
 
-/// Per-particle lists of bonds in a fixed order (CSR). An entry is
-/// `bond << 1 | side` with side 1 when the particle is the bond's `j`.
+/// Per-particle lists of bonds in a fixed order (CSR). Particle `p` is
+/// the `i` of the bonds `entries[start[p]..split[p]]` and the `j` of
+/// `entries[split[p]..start[p+1]]`, each list in ascending bond order, so
+/// the gather adds the first list's forces and subtracts the second's
+/// without a per-entry sign.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Adjacency {
     /// `start[p]..start[p+1]` indexes `entries`.
     pub start: Vec<u32>,
-    /// Bond entries, ascending bond index within a particle.
+    /// End of particle `p`'s `i`-side bonds.
+    pub split: Vec<u32>,
+    /// Bond indices.
     pub entries: Vec<u32>,
 }
 
 impl Adjacency {
-    /// Builds the lists from bonds; within a particle, bonds keep their order.
-    pub fn build(particles: usize, bonds: &[BondData]) -> Self {
-        Self::from_ends(particles, bonds.iter().map(|b| (b.i, b.j)))
-    }
-
     /// Builds the lists from the bonds' ends `(i, j)`.
     pub(crate) fn from_ends<I>(particles: usize, ends: I) -> Self
     where
         I: Iterator<Item = (u32, u32)> + Clone,
     {
-        let mut count = vec![0u32; particles + 1];
+        let mut own = vec![0u32; particles];
+        let mut other = vec![0u32; particles];
         let mut nb = 0usize;
         for (i, j) in ends.clone() {
-            count[i as usize + 1] += 1;
-            count[j as usize + 1] += 1;
+            own[i as usize] += 1;
+            other[j as usize] += 1;
             nb += 1;
         }
+        let mut start = vec![0u32; particles + 1];
+        let mut split = vec![0u32; particles];
         for p in 0..particles {
-            count[p + 1] += count[p];
+            split[p] = start[p] + own[p];
+            start[p + 1] = split[p] + other[p];
         }
-        let mut fill = count.clone();
+        let (mut fill_i, mut fill_j) = (start[..particles].to_vec(), split.clone());
         let mut entries = vec![0u32; 2 * nb];
         for (k, (i, j)) in ends.enumerate() {
-            let k = k as u32;
-            entries[fill[i as usize] as usize] = k << 1;
-            fill[i as usize] += 1;
-            entries[fill[j as usize] as usize] = (k << 1) | 1;
-            fill[j as usize] += 1;
+            entries[fill_i[i as usize] as usize] = k as u32;
+            fill_i[i as usize] += 1;
+            entries[fill_j[j as usize] as usize] = k as u32;
+            fill_j[j as usize] += 1;
         }
         Self {
-            start: count,
+            start,
+            split,
             entries,
         }
     }
@@ -225,6 +229,25 @@ pub struct BondOut {
 pub struct Scratch {
     /// Bond forces and torques.
     pub bond_out: Vec<BondOut>,
+    /// `(dt/m, dt/I)` per particle, for the time step `kick_dt`.
+    pub kick: Vec<[f64; 2]>,
+    /// The time step `kick` was computed for (0 before the first step).
+    pub kick_dt: f64,
+}
+
+impl Scratch {
+    /// Recomputes `(dt/m, dt/I)` of every particle when `dt` changed.
+    pub(crate) fn refresh_kicks(&mut self, particles: &Particles, dt: f64) {
+        if self.kick_dt != dt || self.kick.len() != particles.mass.len() {
+            self.kick = particles
+                .mass
+                .iter()
+                .zip(&particles.inertia)
+                .map(|(m, i)| [dt / m, dt / i])
+                .collect();
+            self.kick_dt = dt;
+        }
+    }
 }
 
 /// Bonds from a network, with initial lengths recomputed from the engine's
