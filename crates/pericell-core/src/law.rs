@@ -12,7 +12,7 @@
 //! loop has no virtual calls.
 
 use crate::{
-    dem::pair::{select, F2, V2},
+    dem::lanes::{select, F, V},
     CoreError, Vec3,
 };
 use serde::{de::DeserializeOwned, Deserialize, Serialize};
@@ -31,6 +31,40 @@ pub struct BondResponse {
     pub damage_dissipation: f64,
     /// Energy dissipated by plastic slip in this update (J/m³).
     pub plastic_dissipation: f64,
+}
+
+/// Bonds the engine updates side by side (one SIMD register of `f64` with
+/// AVX, two with SSE2).
+pub const LANES: usize = 4;
+
+/// Stresses and energy densities of [`LANES`] bonds, lane `k` of each
+/// array for bond `k` (see [`BondResponse`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct LaneResponse {
+    /// `σ_N` (Pa).
+    pub normal: [f64; LANES],
+    /// `σ_T` as `[x, y, z]` lanes (Pa).
+    pub shear: [[f64; LANES]; 3],
+    /// Stored energy density (J/m³).
+    pub stored: [f64; LANES],
+    /// Damage dissipation density of this update (J/m³).
+    pub damage_dissipation: [f64; LANES],
+    /// Plastic dissipation density of this update (J/m³).
+    pub plastic_dissipation: [f64; LANES],
+}
+
+impl LaneResponse {
+    /// Sets lane `k` from one bond's response.
+    #[inline(always)]
+    pub fn set_lane(&mut self, k: usize, r: &BondResponse) {
+        self.normal[k] = r.normal;
+        for c in 0..3 {
+            self.shear[c][k] = r.shear[c];
+        }
+        self.stored[k] = r.stored;
+        self.damage_dissipation[k] = r.damage_dissipation;
+        self.plastic_dissipation[k] = r.plastic_dissipation;
+    }
 }
 
 /// A bond constitutive law.
@@ -54,23 +88,19 @@ pub trait BondLaw: Send + Sync + Clone + Debug {
         eps_n: f64,
         shear: &mut Vec3,
     ) -> BondResponse;
-    /// Two bonds at once: the default runs [`BondLaw::update_prepared`] on
-    /// each; a law may override it with a two-lane form that gives bitwise
-    /// the same results.
-    #[inline]
-    fn update_prepared_pair(
+    /// [`LANES`] bonds at once, the trial shear strains as `[x, y, z]`
+    /// lanes (overwritten as in [`BondLaw::update_prepared`]). The default
+    /// runs [`BondLaw::update_prepared`] on each lane; a law may override it
+    /// with a lane form that gives bitwise the same results.
+    #[inline(always)]
+    fn update_prepared_lanes(
         &self,
         prepared: &Self::Prepared,
-        states: &mut [Self::State; 2],
-        eps_n: [f64; 2],
-        shear: &mut [Vec3; 2],
-    ) -> [BondResponse; 2] {
-        let [s0, s1] = states;
-        let [h0, h1] = shear;
-        [
-            self.update_prepared(prepared, s0, eps_n[0], h0),
-            self.update_prepared(prepared, s1, eps_n[1], h1),
-        ]
+        states: &mut [Self::State; LANES],
+        eps_n: [f64; LANES],
+        shear: &mut [[f64; LANES]; 3],
+    ) -> LaneResponse {
+        update_each_lane(self, prepared, states, eps_n, shear)
     }
     /// Update `state` for normal strain `eps_n` and trial elastic shear
     /// strain `shear` (overwritten with the elastic shear strain after the
@@ -85,6 +115,27 @@ pub trait BondLaw: Send + Sync + Clone + Debug {
     fn is_broken(&self, state: &Self::State) -> bool {
         self.damage(state) >= 1.0
     }
+}
+
+/// [`BondLaw::update_prepared`] lane by lane.
+#[inline]
+pub fn update_each_lane<L: BondLaw>(
+    law: &L,
+    prepared: &L::Prepared,
+    states: &mut [L::State; LANES],
+    eps_n: [f64; LANES],
+    shear: &mut [[f64; LANES]; 3],
+) -> LaneResponse {
+    let mut out = LaneResponse::default();
+    for (k, st) in states.iter_mut().enumerate() {
+        let mut u = Vec3::new(shear[0][k], shear[1][k], shear[2][k]);
+        let r = law.update_prepared(prepared, st, eps_n[k], &mut u);
+        for c in 0..3 {
+            shear[c][k] = u[c];
+        }
+        out.set_lane(k, &r);
+    }
+    out
 }
 
 /// Linear elastic bond: `σ_N = E_b ε_N`, `σ_T = G_b ε_T`. Never damages.
@@ -284,53 +335,46 @@ impl BondLaw for DamagePlasticLaw {
         out
     }
 
-    /// Both bonds in the common regime (no damage growth, inside the yield
-    /// surface) in two lanes, the operations of `update_prepared` in the
-    /// same order; any other case goes through `update_prepared`.
-    #[inline]
-    fn update_prepared_pair(
+    /// All lanes in the common regime (no damage growth, inside the yield
+    /// surface) side by side, the operations of `update_prepared` in the
+    /// same order; otherwise lane by lane through `update_prepared`.
+    #[inline(always)]
+    fn update_prepared_lanes(
         &self,
         prep: &DamagePlasticPrepared,
-        st: &mut [DamageState; 2],
-        eps_n: [f64; 2],
-        shear: &mut [Vec3; 2],
-    ) -> [BondResponse; 2] {
+        st: &mut [DamageState; LANES],
+        eps_n: [f64; LANES],
+        shear: &mut [[f64; LANES]; 3],
+    ) -> LaneResponse {
         let grows = |s: &DamageState, e: f64| {
             e > s.kappa && s.omega < 1.0 && (e > self.eps0 || s.omega != 0.0)
         };
-        if !(grows(&st[0], eps_n[0]) | grows(&st[1], eps_n[1])) {
-            let e = F2::splat(self.young);
-            let eps = F2(eps_n);
-            let one = F2::splat(1.0);
-            let intact = one - F2::new(st[0].omega, st[1].omega);
-            let modulus = select(eps.gt(F2::splat(0.0)), intact * e, e);
-            let sn = modulus * eps;
-            let stored_n = F2::splat(0.5) * sn * eps;
-            let sv = V2::new(&shear[0], &shear[1]).scale(F2::splat(self.shear));
-            let radius = (F2::splat(self.cohesion) * intact - sn * F2::splat(prep.tan_friction))
-                .max(F2::splat(0.0));
-            let trial2 = sv.dot(&sv);
-            let yields = trial2.gt(radius * radius);
-            if !((yields[0] | yields[1]) && self.shear > 0.0) {
-                for (s, &e) in st.iter_mut().zip(&eps_n) {
-                    s.kappa = if e > s.kappa { e } else { s.kappa };
-                }
-                let stored = stored_n + trial2 * F2::splat(prep.half_inv_shear);
-                return [0, 1].map(|k| BondResponse {
-                    normal: sn.0[k],
-                    shear: sv.lane(k),
-                    stored: stored.0[k],
-                    damage_dissipation: 0.0,
-                    plastic_dissipation: 0.0,
-                });
-            }
+        if st.iter().zip(&eps_n).any(|(s, &e)| grows(s, e)) {
+            return update_each_lane(self, prep, st, eps_n, shear);
         }
-        let [s0, s1] = st;
-        let [h0, h1] = shear;
-        [
-            self.update_prepared(prep, s0, eps_n[0], h0),
-            self.update_prepared(prep, s1, eps_n[1], h1),
-        ]
+        let e = F::splat(self.young);
+        let eps = F(eps_n);
+        let intact = F::splat(1.0) - F::from_fn(|k| st[k].omega);
+        let modulus = select(eps.gt(F::splat(0.0)), intact * e, e);
+        let sn = modulus * eps;
+        let stored_n = F::splat(0.5) * sn * eps;
+        let sv = V::from_array(*shear).scale(F::splat(self.shear));
+        let radius = (F::splat(self.cohesion) * intact - sn * F::splat(prep.tan_friction))
+            .max(F::splat(0.0));
+        let trial2 = sv.dot(&sv);
+        if trial2.gt(radius * radius).any() && self.shear > 0.0 {
+            return update_each_lane(self, prep, st, eps_n, shear);
+        }
+        for (s, &e) in st.iter_mut().zip(&eps_n) {
+            s.kappa = if e > s.kappa { e } else { s.kappa };
+        }
+        let stored = stored_n + trial2 * F::splat(prep.half_inv_shear);
+        LaneResponse {
+            normal: sn.0,
+            shear: sv.to_array(),
+            stored: stored.0,
+            ..Default::default()
+        }
     }
 
     #[inline]

@@ -5,12 +5,12 @@
 use crate::run::RunError;
 use pericell_core::{
     control::{ControlParams, LoadPath, MixedControl},
-    dem::{elastic::affine_stiffness, DemParams, Engine},
+    dem::{elastic::affine_stiffness, on_pool, DemParams, Engine},
     generate::CompactionParams,
     generate_packing,
     law::DamagePlasticLaw,
     voigt::{strain_to_voigt, voigt_to_strain},
-    BondNetwork, Mat3, PackingSpec, Vec3,
+    BondNetwork, CoreError, Mat3, PackingSpec, Vec3,
 };
 use serde::Serialize;
 use std::time::Instant;
@@ -100,13 +100,16 @@ pub fn bench(
             let mut ctrl =
                 MixedControl::new(LoadPath::uniaxial(1.0), &c0, ControlParams::default());
             let (mut strain, mut stress) = ([0.0; 6], [0.0; 6]);
-            for k in 0..steps {
-                let tk = k as f64 * rate;
-                let de = ctrl.increment(tk, tk + rate, &strain, &stress);
-                let rep = eng.step(&voigt_to_strain(&de))?;
-                strain = strain_to_voigt(&rep.strain_after);
-                stress = rep.stress_voigt;
-            }
+            on_pool(|| {
+                for k in 0..steps {
+                    let tk = k as f64 * rate;
+                    let de = ctrl.increment(tk, tk + rate, &strain, &stress);
+                    let rep = eng.step(&voigt_to_strain(&de))?;
+                    strain = strain_to_voigt(&rep.strain_after);
+                    stress = rep.stress_voigt;
+                }
+                Ok::<_, CoreError>(())
+            })?;
         } else {
             eng.apply_strain(&Mat3::from_diagonal(&Vec3::new(rate, 0.0, 0.0)), steps)?;
         }

@@ -365,10 +365,20 @@ pub const SERIES_COLUMNS: [&str; 29] = [
 ];
 
 /// Run the simulation of `cfg`, writing into `out` (created if needed).
+/// The whole run goes on a thread of the rayon pool, so its steps' passes
+/// do not hand work over to the pool from outside at every step.
 pub fn run_simulation(
     cfg: &RunConfig,
     out: &Path,
-    progress: &mut dyn FnMut(&RunProgress),
+    progress: &mut (dyn FnMut(&RunProgress) + Send),
+) -> Result<RunSummary, RunError> {
+    pericell_core::dem::on_pool(|| simulate(cfg, out, progress))
+}
+
+fn simulate(
+    cfg: &RunConfig,
+    out: &Path,
+    progress: &mut (dyn FnMut(&RunProgress) + Send),
 ) -> Result<RunSummary, RunError> {
     let t0 = Instant::now();
     std::fs::create_dir_all(out).map_err(|source| IoError::File {

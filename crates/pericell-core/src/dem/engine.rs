@@ -93,6 +93,64 @@ pub struct Engine<L: BondLaw> {
     pub(crate) fresh_velocities: bool,
 }
 
+/// Runs `f` on a thread of the rayon pool, unless this is one already or
+/// the pool has a single thread. A parallel pass started from outside the
+/// pool hands its work over and sleeps until it is done; a loop of steps
+/// run this way pays that hand-over once instead of twice per step.
+pub fn on_pool<R: Send>(f: impl FnOnce() -> R + Send) -> R {
+    if rayon::current_thread_index().is_some() || rayon::current_num_threads() == 1 {
+        f()
+    } else {
+        rayon::scope(|_| f())
+    }
+}
+
+/// Item bounds of `runs` contiguous runs of `n` items, cut at whole
+/// chunks (the chunks fix the summation order) as evenly as they allow.
+fn run_bounds(n: usize, runs: usize) -> Vec<usize> {
+    let chunks = n as f64 / CHUNK as f64;
+    (0..=runs)
+        .map(|k| match k {
+            _ if k == runs => n,
+            _ => ((k as f64 * chunks / runs as f64).round() as usize * CHUNK).min(n),
+        })
+        .collect()
+}
+
+/// `s` cut at `bounds` (as from [`run_bounds`]).
+fn split_runs<'a, T>(mut s: &'a mut [T], bounds: &[usize]) -> Vec<&'a mut [T]> {
+    let mut parts = Vec::with_capacity(bounds.len().saturating_sub(1));
+    for r in bounds.windows(2) {
+        let (a, b) = std::mem::take(&mut s).split_at_mut(r[1] - r[0]);
+        parts.push(a);
+        s = b;
+    }
+    parts
+}
+
+/// `f` on every run in parallel, results in run order. A run that ends
+/// early spins until the runs already started on other threads end too:
+/// the thread then stays awake for the next pass instead of going to
+/// sleep, which in a virtual machine costs ~0.1 ms to undo (a sizeable
+/// part of a 1 ms step). It never waits for a run that has not started,
+/// so it cannot wait for work queued behind itself.
+fn parallel_runs<T: Send, R: Send>(runs: Vec<T>, f: impl Fn(T) -> R + Sync) -> Vec<R> {
+    use std::sync::atomic::{AtomicUsize, Ordering::SeqCst};
+    let (started, finished) = (AtomicUsize::new(0), AtomicUsize::new(0));
+    runs.into_par_iter()
+        .with_max_len(1)
+        .map(|run| {
+            started.fetch_add(1, SeqCst);
+            let r = f(run);
+            finished.fetch_add(1, SeqCst);
+            while finished.load(SeqCst) < started.load(SeqCst) {
+                std::hint::spin_loop();
+            }
+            r
+        })
+        .collect()
+}
+
 fn matrix_from_voigt_sym(v: &[f64; 6]) -> Mat3 {
     Mat3::new(v[0], v[5], v[4], v[5], v[1], v[3], v[4], v[3], v[2])
 }
@@ -379,6 +437,10 @@ impl<L: BondLaw> Engine<L> {
     /// forces at the current configuration, gather + damping + leapfrog,
     /// then the cell increment.
     pub fn step(&mut self, delta: &Mat3) -> Result<StepReport, CoreError> {
+        on_pool(|| self.step_on_pool(delta))
+    }
+
+    fn step_on_pool(&mut self, delta: &Mat3) -> Result<StepReport, CoreError> {
         check_symmetric(delta)?;
         let h = self.cell.h();
         let h_inv = h.try_inverse().ok_or_else(|| {
@@ -392,16 +454,27 @@ impl<L: BondLaw> Engine<L> {
         // 1. Bonds (kinematics, law, forces) in fixed chunks.
         let law = &self.law;
         let (s, w) = (&self.particles.s, &self.particles.w);
-        let partials: Vec<BondPartial> = self
-            .bonds
-            .par_chunks(CHUNK)
-            .zip(self.hist.par_chunks_mut(CHUNK))
-            .zip(self.states.par_chunks_mut(CHUNK))
-            .zip(self.scratch.bond_out.par_chunks_mut(CHUNK))
-            .map(|(((g, b), st), o)| bond_chunk(law, &h, s, w, rot_dt, g, b, st, o))
+        // One contiguous run of chunks per thread: each thread keeps the
+        // same bonds and particles step after step (in its own cache).
+        let runs = rayon::current_num_threads();
+        let cuts = run_bounds(self.bonds.len(), runs);
+        let bond_runs: Vec<_> = cuts
+            .windows(2)
+            .map(|r| &self.bonds[r[0]..r[1]])
+            .zip(split_runs(&mut self.hist, &cuts))
+            .zip(split_runs(&mut self.states, &cuts))
+            .zip(split_runs(&mut self.scratch.bond_out, &cuts))
             .collect();
+        let partials = parallel_runs(bond_runs, |(((g, b), st), o)| {
+            g.chunks(CHUNK)
+                .zip(b.chunks_mut(CHUNK))
+                .zip(st.chunks_mut(CHUNK))
+                .zip(o.chunks_mut(CHUNK))
+                .map(|(((g, b), st), o)| bond_chunk(law, &h, s, w, rot_dt, g, b, st, o))
+                .collect::<Vec<_>>()
+        });
         let mut bp = BondPartial::empty();
-        for p in &partials {
+        for p in partials.iter().flatten() {
             bp.merge(p);
         }
         if !bp.finite {
@@ -415,17 +488,26 @@ impl<L: BondLaw> Engine<L> {
         self.scratch.refresh_kicks(&self.particles, dt);
         let (adj, out, kick) = (&self.adjacency, &self.scratch.bond_out, &self.scratch.kick);
         let pt = &mut self.particles;
-        let pp: Vec<ParticlePartial> =
-            pt.s.par_chunks_mut(CHUNK)
-                .zip(pt.v.par_chunks_mut(CHUNK))
-                .zip(pt.w.par_chunks_mut(CHUNK))
-                .zip(pt.mass.par_chunks(CHUNK))
-                .zip(pt.inertia.par_chunks(CHUNK))
-                .zip(kick.par_chunks(CHUNK))
+        let cuts = run_bounds(pt.s.len(), runs);
+        let part_runs: Vec<_> = split_runs(&mut pt.s, &cuts)
+            .into_iter()
+            .zip(split_runs(&mut pt.v, &cuts))
+            .zip(split_runs(&mut pt.w, &cuts))
+            .zip(cuts.windows(2))
+            .collect();
+        let (mass, inertia) = (&pt.mass, &pt.inertia);
+        let pp = parallel_runs(part_runs, |(((s, v), w), r)| {
+            let range = r[0]..r[1];
+            s.chunks_mut(CHUNK)
+                .zip(v.chunks_mut(CHUNK))
+                .zip(w.chunks_mut(CHUNK))
+                .zip(mass[range.clone()].chunks(CHUNK))
+                .zip(inertia[range.clone()].chunks(CHUNK))
+                .zip(kick[range].chunks(CHUNK))
                 .enumerate()
                 .map(|(c, (((((s, v), w), mass), inertia), kick))| {
                     let chunk = ParticleChunk {
-                        first: c * CHUNK,
+                        first: r[0] + c * CHUNK,
                         s,
                         v,
                         w,
@@ -435,12 +517,13 @@ impl<L: BondLaw> Engine<L> {
                     };
                     particle_chunk(chunk, adj, out, &h_inv, dt, lambda)
                 })
-                .collect();
+                .collect::<Vec<_>>()
+        });
         let mut ps = ParticlePartial {
             finite: true,
             ..Default::default()
         };
-        for p in &pp {
+        for p in pp.iter().flatten() {
             ps.merge(p);
         }
         if !ps.finite {
@@ -528,20 +611,30 @@ impl<L: BondLaw> Engine<L> {
     /// strain *rate per step*, so the loading does not depend on `dt`).
     /// Returns the last report.
     pub fn apply_strain(&mut self, delta: &Mat3, steps: usize) -> Result<StepReport, CoreError> {
-        let mut last = None;
-        for _ in 0..steps {
-            last = Some(self.step(delta)?);
-        }
-        match last {
-            Some(r) => Ok(r),
-            None => self.step(&Mat3::zeros()),
-        }
+        on_pool(|| {
+            let mut last = None;
+            for _ in 0..steps {
+                last = Some(self.step(delta)?);
+            }
+            match last {
+                Some(r) => Ok(r),
+                None => self.step(&Mat3::zeros()),
+            }
+        })
     }
 
     /// Holds the cell and steps until the unbalanced-force ratio is below
     /// `tol`; returns the report of the step that reached it and the steps
     /// taken. Errors with [`CoreError::NotRelaxed`] after `max_steps`.
     pub fn relax(&mut self, tol: f64, max_steps: usize) -> Result<(StepReport, usize), CoreError> {
+        on_pool(|| self.relax_on_pool(tol, max_steps))
+    }
+
+    fn relax_on_pool(
+        &mut self,
+        tol: f64,
+        max_steps: usize,
+    ) -> Result<(StepReport, usize), CoreError> {
         let zero = Mat3::zeros();
         let mut last = f64::INFINITY;
         for k in 1..=max_steps {
@@ -556,5 +649,31 @@ impl<L: BondLaw> Engine<L> {
             unbalanced: last,
             tolerance: tol,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn runs_cover_every_item_at_chunk_cuts() {
+        for n in [0, 1, 300, CHUNK, CHUNK + 1, 74_284, 10 * CHUNK] {
+            for runs in 1..=5 {
+                let b = run_bounds(n, runs);
+                assert_eq!((b.len(), b[0], b[runs]), (runs + 1, 0, n), "{n} {runs}");
+                assert!(b.windows(2).all(|w| w[0] <= w[1]));
+                assert!(b[..runs].iter().all(|c| c % CHUNK == 0));
+                let mut v: Vec<usize> = (0..n).collect();
+                let parts = split_runs(&mut v, &b);
+                let lens: Vec<usize> = parts.iter().map(|p| p.len()).collect();
+                assert_eq!(lens.iter().sum::<usize>(), n);
+                // Balanced to within a chunk.
+                let (lo, hi) = (lens.iter().min().unwrap(), lens.iter().max().unwrap());
+                assert!(hi - lo <= CHUNK + CHUNK / 2 || n < runs * CHUNK, "{lens:?}");
+            }
+        }
+        let v: Vec<usize> = parallel_runs((0..7).collect(), |k: usize| k * k);
+        assert_eq!(v, [0, 1, 4, 9, 16, 25, 36]);
     }
 }

@@ -59,8 +59,39 @@ pub(crate) struct ParticleChunk<'a> {
     pub kick: &'a [[f64; 2]],
 }
 
-/// Gathers, damps and integrates one chunk of particles.
+/// Gathers, damps and integrates one chunk of particles (compiled for
+/// AVX2 where the CPU has it; bitwise the same results either way).
 pub(crate) fn particle_chunk(
+    c: ParticleChunk<'_>,
+    adj: &Adjacency,
+    out: &[BondOut],
+    h_inv: &Mat3,
+    dt: f64,
+    lambda: f64,
+) -> ParticlePartial {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { particle_chunk_avx2(c, adj, out, h_inv, dt, lambda) };
+    }
+    particle_chunk_portable(c, adj, out, h_inv, dt, lambda)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn particle_chunk_avx2(
+    c: ParticleChunk<'_>,
+    adj: &Adjacency,
+    out: &[BondOut],
+    h_inv: &Mat3,
+    dt: f64,
+    lambda: f64,
+) -> ParticlePartial {
+    particle_chunk_portable(c, adj, out, h_inv, dt, lambda)
+}
+
+#[inline(always)]
+fn particle_chunk_portable(
     c: ParticleChunk<'_>,
     adj: &Adjacency,
     out: &[BondOut],
@@ -74,25 +105,25 @@ pub(crate) fn particle_chunk(
     };
     for k in 0..c.s.len() {
         let pid = c.first + k;
-        let mut f = Vec3::zeros();
-        let mut f_j = Vec3::zeros();
-        let mut t = Vec3::zeros();
         let (a, m, b) = (
             adj.start[pid] as usize,
             adj.split[pid] as usize,
             adj.start[pid + 1] as usize,
         );
-        for &e in &adj.entries[a..m] {
-            let o = &out[e as usize];
-            f += o.force;
-            t += o.torque;
-        }
-        for &e in &adj.entries[m..b] {
-            let o = &out[e as usize];
-            f_j += o.force;
-            t += o.torque;
-        }
-        let f = f - f_j;
+        // Force and torque summed together: six lanes per bond.
+        let sum = |list: &[u32]| {
+            let mut acc = [0.0; 6];
+            for &e in list {
+                let x = out[e as usize].as_array();
+                for c in 0..6 {
+                    acc[c] += x[c];
+                }
+            }
+            acc
+        };
+        let (own, other) = (sum(&adj.entries[a..m]), sum(&adj.entries[m..b]));
+        let f = Vec3::from_fn(|c, _| own[c] - other[c]);
+        let t = Vec3::from_fn(|c, _| own[c + 3] + other[c + 3]);
         p.unbalanced_sum += f.norm();
         let (m, inertia) = (c.mass[k], c.inertia[k]);
         let v0 = c.v[k];
@@ -110,4 +141,94 @@ pub(crate) fn particle_chunk(
         c.s[k] += h_inv * v1 * dt;
     }
     p
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::{RandomStream, Stream};
+
+    /// The dispatched pass (AVX2 where the CPU has it) equals the portable
+    /// one bitwise, and a particle's force is its `i`-side bonds' forces
+    /// minus its `j`-side ones.
+    #[test]
+    fn dispatched_pass_is_the_portable_one() {
+        let mut rng = RandomStream::new(5, Stream::Perturbation);
+        let mut u = |a: f64| rng.uniform_in(-a, a);
+        let n = 50;
+        let ends: Vec<(u32, u32)> = (0..180u32)
+            .map(|k| (k % 50, (k * 7 + 1 + k / 50) % 50))
+            .filter(|(i, j)| i != j)
+            .collect();
+        let adj = Adjacency::from_ends(n, ends.iter().copied());
+        let out: Vec<BondOut> = ends
+            .iter()
+            .map(|_| BondOut {
+                force: Vec3::new(u(1.0), u(1.0), u(1.0)),
+                torque: Vec3::new(u(1e-3), u(1e-3), u(1e-3)),
+            })
+            .collect();
+        let mut vec =
+            |a: f64| -> Vec<Vec3> { (0..n).map(|_| Vec3::new(u(a), u(a), u(a))).collect() };
+        let (s, v, w) = (vec(1.0), vec(1e-3), vec(1e-1));
+        let mass: Vec<f64> = (0..n).map(|k| 1e-3 * (1.0 + 0.01 * k as f64)).collect();
+        let inertia: Vec<f64> = mass.iter().map(|m| 0.4 * m * 1e-6).collect();
+        let dt = 1e-6;
+        let kick: Vec<[f64; 2]> = mass
+            .iter()
+            .zip(&inertia)
+            .map(|(m, i)| [dt / m, dt / i])
+            .collect();
+        let h_inv = Mat3::new(100.0, 1.0, 0.0, 0.0, 90.0, 2.0, 1.0, 0.0, 110.0);
+        let run = |portable: bool| {
+            let (mut s, mut v, mut w) = (s.clone(), v.clone(), w.clone());
+            let c = ParticleChunk {
+                first: 0,
+                s: &mut s,
+                v: &mut v,
+                w: &mut w,
+                mass: &mass,
+                inertia: &inertia,
+                kick: &kick,
+            };
+            let p = if portable {
+                particle_chunk_portable(c, &adj, &out, &h_inv, dt, 0.3)
+            } else {
+                particle_chunk(c, &adj, &out, &h_inv, dt, 0.3)
+            };
+            (format!("{p:?}"), s, v, w)
+        };
+        assert_eq!(run(true), run(false));
+        // Undamped, v1 − v0 = F dt/m with F = Σ_i f − Σ_j f.
+        let mut v1 = v.clone();
+        let c = ParticleChunk {
+            first: 0,
+            s: &mut s.clone(),
+            v: &mut v1,
+            w: &mut w.clone(),
+            mass: &mass,
+            inertia: &inertia,
+            kick: &kick,
+        };
+        particle_chunk(c, &adj, &out, &h_inv, dt, 0.0);
+        for p in 0..n {
+            let f: Vec3 = ends
+                .iter()
+                .zip(&out)
+                .map(|(&(i, j), o)| {
+                    (if i as usize == p {
+                        o.force
+                    } else {
+                        Vec3::zeros()
+                    }) - (if j as usize == p {
+                        o.force
+                    } else {
+                        Vec3::zeros()
+                    })
+                })
+                .sum();
+            let dv = (v1[p] - v[p]) / kick[p][0];
+            assert!((dv - f).norm() <= 1e-9 * (1.0 + f.norm()), "particle {p}");
+        }
+    }
 }

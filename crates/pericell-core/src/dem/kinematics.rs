@@ -10,17 +10,19 @@
 //! old normal to the new one, then the mean twist `½(ω_i + ω_j)·n dt`
 //! about `n` (both exact rotations, see [`carry_shear`]). A rigid motion
 //! of a pair thus gives no strain.
+//!
+//! The pass runs [`LANES`] bonds side by side (see [`super::lanes`]); the
+//! chunk sums are kept per lane (bond `m` of a chunk in lane `m mod LANES`,
+//! in bond order) and the lanes added in order at the end, so they depend
+//! on the fixed chunks only, not on threads or on the instruction set.
 
 #[cfg(test)]
 use super::state::BondData;
 use super::{
-    pair::{M3x2, F2, V2},
+    lanes::{F, LANES, M3, V},
     state::{BondGeom, BondHist, BondOut},
 };
-use crate::{
-    law::{BondLaw, BondResponse},
-    Mat3, Vec3,
-};
+use crate::{law::BondLaw, Mat3, Vec3};
 
 /// Sums of one chunk of bonds.
 #[derive(Debug, Clone, Copy, Default)]
@@ -69,6 +71,48 @@ impl BondPartial {
     }
 }
 
+/// The per-lane sums of a chunk.
+#[derive(Debug, Clone, Copy, Default)]
+struct LaneSums {
+    virial: [F; 6],
+    stored: F,
+    damage: F,
+    plastic: F,
+    force_sum: F,
+    max_length: F,
+}
+
+impl LaneSums {
+    /// The chunk's sums: lanes added in lane order. A force that is not
+    /// finite makes `Σ |f|` not finite.
+    fn finish(&self, bonds: usize, (intact, broken): (u64, u64)) -> BondPartial {
+        let force_sum = self.force_sum.sum();
+        BondPartial {
+            virial: self.virial.map(F::sum),
+            stored: self.stored.sum(),
+            damage: self.damage.sum(),
+            plastic: self.plastic.sum(),
+            force_sum,
+            max_length: self.max_length.max_lane(),
+            intact,
+            damaged: bonds as u64 - intact - broken,
+            broken,
+            finite: force_sum.is_finite(),
+        }
+    }
+}
+
+/// Intact (`ω ≤ 0`) and broken (`ω ≥ 1`) bonds; the rest are damaged.
+fn count_states<L: BondLaw>(law: &L, states: &[L::State]) -> (u64, u64) {
+    states.iter().fold((0, 0), |(i, b), st| {
+        let om = law.damage(st);
+        (i + u64::from(om <= 0.0), b + u64::from(om >= 1.0))
+    })
+}
+
+/// Twists below this (radians per step) use `sin θ ≈ θ`, `cos θ ≈ 1 − θ²/2`.
+const SMALL_TWIST: f64 = 1e-4;
+
 /// Carries the elastic shear strain `u` (⊥ `n_old`) to the frame of
 /// `n_new`, twisted by `twist` radians about `n_new`.
 ///
@@ -87,35 +131,6 @@ pub(crate) fn carry_shear(u: Vec3, n_old: &Vec3, n_new: &Vec3, twist: f64) -> Ve
     r * cs + n_new.cross(&r) * sn
 }
 
-/// Twists below this (radians per step) use `sin θ ≈ θ`, `cos θ ≈ 1 − θ²/2`.
-const SMALL_TWIST: f64 = 1e-4;
-
-/// Bonds per batch of the phased bond pass (even). Each phase is a short
-/// loop over the batch, so the out-of-order core overlaps many bonds' long
-/// dependency chains (square roots, divisions) instead of one or two.
-const BATCH: usize = 32;
-
-/// Two bonds' values handed from one phase of the bond pass to the next.
-#[derive(Debug, Clone, Copy, Default)]
-struct Pair {
-    l: V2,
-    n: V2,
-    len: F2,
-    inv_len: F2,
-    eps_n: F2,
-    shear: V2,
-    normal: F2,
-    stress_t: V2,
-}
-
-/// Bonds `2k`, `2k+1` of a batch, the last one doubled for an odd batch
-/// (its second lane is computed and dropped).
-#[inline(always)]
-fn pair_of<T>(b: &[T], k: usize) -> (&T, &T) {
-    let a = &b[2 * k];
-    (a, b.get(2 * k + 1).unwrap_or(a))
-}
-
 /// `sin, cos` of a twist angle as in [`carry_shear`].
 #[inline]
 fn twist_sin_cos(t: f64) -> (f64, f64) {
@@ -126,21 +141,54 @@ fn twist_sin_cos(t: f64) -> (f64, f64) {
     }
 }
 
-/// [`carry_shear`] for two bonds (bitwise the same per lane).
+/// [`carry_shear`] for [`LANES`] bonds (bitwise the same per lane).
 #[inline(always)]
-fn carry_shear2(u: V2, n_old: &V2, n_new: &V2, twist: F2) -> V2 {
-    let one = F2::splat(1.0);
+fn carry_lanes(u: V, n_old: &V, n_new: &V, twist: F) -> V {
+    let one = F::splat(1.0);
     let d = n_old.dot(n_new);
     let r = u - (*n_old + *n_new).scale(u.dot(n_new) / (one + d));
-    let t = twist.0;
-    let (sn, cs) = if t[0].abs() < SMALL_TWIST && t[1].abs() < SMALL_TWIST {
-        (twist, one - F2::splat(0.5) * twist * twist)
+    let (sn, cs) = if twist.0.iter().all(|t| t.abs() < SMALL_TWIST) {
+        (twist, one - F::splat(0.5) * twist * twist)
     } else {
-        let (s0, c0) = twist_sin_cos(t[0]);
-        let (s1, c1) = twist_sin_cos(t[1]);
-        (F2::new(s0, s1), F2::new(c0, c1))
+        let sc = twist.0.map(twist_sin_cos);
+        (F::from_fn(|k| sc[k].0), F::from_fn(|k| sc[k].1))
     };
     r.scale(cs) + n_new.cross(&r).scale(sn)
+}
+
+/// Bonds per batch of the phased bond pass (a multiple of [`LANES`]).
+/// Each phase is a short loop over the batch, so the out-of-order core
+/// overlaps many bonds' long dependency chains (square roots, divisions)
+/// instead of a few.
+const BATCH: usize = 32;
+const _: () = assert!(BATCH.is_multiple_of(LANES) && super::CHUNK.is_multiple_of(BATCH));
+
+/// [`LANES`] bonds' values handed from one phase of the bond pass to the
+/// next.
+#[derive(Debug, Clone, Copy, Default)]
+struct Group {
+    l: V,
+    n: V,
+    len: F,
+    inv_len: F,
+    eps_n: F,
+    shear: V,
+    normal: F,
+    stress_t: V,
+    stored: F,
+    damage: F,
+    plastic: F,
+}
+
+/// What every batch of a chunk reads.
+struct Pass<'a, L: BondLaw> {
+    law: &'a L,
+    prep: L::Prepared,
+    h: M3,
+    s: &'a [Vec3],
+    w: &'a [Vec3],
+    dt: F,
+    quarter_dt: F,
 }
 
 /// Updates one chunk of bonds at the cell `h`, writing forces into `out`.
@@ -148,9 +196,10 @@ fn carry_shear2(u: V2, n_old: &V2, n_new: &V2, twist: F2) -> V2 {
 /// the current configuration.
 ///
 /// The work is split into phases over batches of [`BATCH`] bonds
-/// (kinematics, shear carry, law, forces), the arithmetic two bonds at a
-/// time; every bond sees exactly the operations of the one-bond form
-/// (see the `reference` test), and the sums run in bond order.
+/// (kinematics, shear carry, law, forces), the arithmetic [`LANES`] bonds
+/// at a time; every bond sees exactly the operations of the one-bond form
+/// (see the `reference` test). With AVX2 the same operations run four
+/// lanes per instruction; results are bitwise equal either way.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn bond_chunk<L: BondLaw>(
     law: &L,
@@ -163,126 +212,187 @@ pub(crate) fn bond_chunk<L: BondLaw>(
     states: &mut [L::State],
     out: &mut [BondOut],
 ) -> BondPartial {
-    let mut p = BondPartial::empty();
-    let prep = law.prepare();
-    let h2 = M3x2::new(h);
-    let (quarter_dt, dt2, half) = (F2::splat(0.25 * dt), F2::splat(dt), F2::splat(0.5));
-    let mut pairs = [Pair::default(); BATCH / 2];
-    let mut resp = [BondResponse::default(); BATCH];
-    for (((gb, hb), sb), ob) in geom
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { bond_chunk_avx2(law, h, s, w, dt, geom, hist, states, out) };
+    }
+    bond_chunk_lanes(law, h, s, w, dt, geom, hist, states, out)
+}
+
+/// [`bond_chunk_lanes`] compiled for AVX2 (no FMA: every product and sum
+/// is rounded as in the portable code).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+fn bond_chunk_avx2<L: BondLaw>(
+    law: &L,
+    h: &Mat3,
+    s: &[Vec3],
+    w: &[Vec3],
+    dt: f64,
+    geom: &[BondGeom],
+    hist: &mut [BondHist],
+    states: &mut [L::State],
+    out: &mut [BondOut],
+) -> BondPartial {
+    bond_chunk_lanes(law, h, s, w, dt, geom, hist, states, out)
+}
+
+/// The portable body of [`bond_chunk`].
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn bond_chunk_lanes<L: BondLaw>(
+    law: &L,
+    h: &Mat3,
+    s: &[Vec3],
+    w: &[Vec3],
+    dt: f64,
+    geom: &[BondGeom],
+    hist: &mut [BondHist],
+    states: &mut [L::State],
+    out: &mut [BondOut],
+) -> BondPartial {
+    let pass = Pass {
+        law,
+        prep: law.prepare(),
+        h: M3::new(h),
+        s,
+        w,
+        dt: F::splat(dt),
+        quarter_dt: F::splat(0.25 * dt),
+    };
+    let mut sums = LaneSums::default();
+    let mut store = [Group::default(); BATCH / LANES];
+    let nb = geom.len();
+    let full = nb - nb % LANES;
+    for (((g, hb), sb), ob) in geom[..full]
         .chunks(BATCH)
-        .zip(hist.chunks_mut(BATCH))
-        .zip(states.chunks_mut(BATCH))
-        .zip(out.chunks_mut(BATCH))
+        .zip(hist[..full].chunks_mut(BATCH))
+        .zip(states[..full].chunks_mut(BATCH))
+        .zip(out[..full].chunks_mut(BATCH))
     {
-        let np = gb.len().div_ceil(2);
-        // 1. Branch, length, normal, normal strain.
-        for (k, x) in pairs[..np].iter_mut().enumerate() {
-            let (a, b) = pair_of(gb, k);
-            let sj = V2::new(&s[a.j as usize], &s[b.j as usize]);
-            let si = V2::new(&s[a.i as usize], &s[b.i as usize]);
-            let l = h2.mul(&(sj - si + V2::new(&a.shift_vec(), &b.shift_vec())));
-            let len = l.dot(&l).sqrt();
-            let inv_len = F2::splat(1.0) / len;
-            x.l = l;
-            x.len = len;
-            x.inv_len = inv_len;
-            x.n = l.scale(inv_len);
-            x.eps_n = (len - F2::new(a.l0, b.l0)) * F2::new(a.inv_l0, b.inv_l0);
+        batch(&pass, g, hb, sb, ob, &mut store, &mut sums);
+    }
+    if full < nb {
+        // The last bonds, padded with weightless copies of the last one
+        // (zero area: no force, energy or sum); only the real ones are kept.
+        let (n, last) = (nb - full, nb - 1);
+        let mut g = [geom[last]; LANES];
+        g[..n].copy_from_slice(&geom[full..]);
+        for x in &mut g[n..] {
+            x.area = 0.0;
         }
-        // 2. Shear: carried with the frame, plus this step's increment.
-        for (k, x) in pairs[..np].iter_mut().enumerate() {
-            let (a, b) = pair_of(gb, k);
-            let (ha, hb) = pair_of(hb, k);
-            let (l, n) = (x.l, x.n);
-            let old = V2::new(&ha.branch, &hb.branch);
-            // `inv_len` is `1/|old|`, as the last update computed it.
-            let n_old = old.scale(F2::new(ha.inv_len, hb.inv_len));
-            let wsum = V2::new(&w[a.i as usize], &w[b.i as usize])
-                + V2::new(&w[a.j as usize], &w[b.j as usize]);
-            let twist = half * wsum.dot(&n) * dt2;
-            let mut shear = carry_shear2(V2::new(&ha.shear, &hb.shear), &n_old, &n, twist);
-            let dl = l - old;
-            let du = dl - wsum.cross(&(l + old)).scale(quarter_dt);
-            shear = shear + (du - n.scale(n.dot(&du))).scale(F2::new(a.inv_l0, b.inv_l0));
-            x.shear = shear;
+        let mut hb = [hist[last]; LANES];
+        hb[..n].copy_from_slice(&hist[full..]);
+        let mut sb = [states[last]; LANES];
+        sb[..n].copy_from_slice(&states[full..]);
+        let mut ob = [BondOut::default(); LANES];
+        batch(&pass, &g, &mut hb, &mut sb, &mut ob, &mut store, &mut sums);
+        hist[full..].copy_from_slice(&hb[..n]);
+        states[full..].copy_from_slice(&sb[..n]);
+        out[full..].copy_from_slice(&ob[..n]);
+    }
+    sums.finish(nb, count_states(law, states))
+}
+
+/// One batch (a multiple of [`LANES`] bonds), phase by phase.
+#[inline(always)]
+fn batch<L: BondLaw>(
+    p: &Pass<'_, L>,
+    gb: &[BondGeom],
+    hb: &mut [BondHist],
+    sb: &mut [L::State],
+    ob: &mut [BondOut],
+    store: &mut [Group; BATCH / LANES],
+    sums: &mut LaneSums,
+) {
+    let groups = &mut store[..gb.len() / LANES];
+    let (one, half) = (F::splat(1.0), F::splat(0.5));
+    // 1. Branch, length, normal, normal strain.
+    for (x, g) in groups.iter_mut().zip(gb.chunks_exact(LANES)) {
+        let sj = V::from_fn(|m| p.s[g[m].j as usize]);
+        let si = V::from_fn(|m| p.s[g[m].i as usize]);
+        let shift = V::from_fn(|m| g[m].shift_vec());
+        let l = p.h.mul(&(sj - si + shift));
+        let len = l.dot(&l).sqrt();
+        let inv_len = one / len;
+        x.l = l;
+        x.len = len;
+        x.inv_len = inv_len;
+        x.n = l.scale(inv_len);
+        x.eps_n = (len - F::from_fn(|m| g[m].l0)) * F::from_fn(|m| g[m].inv_l0);
+    }
+    // 2. Shear: carried with the frame, plus this step's increment.
+    for ((x, g), hh) in groups
+        .iter_mut()
+        .zip(gb.chunks_exact(LANES))
+        .zip(hb.chunks_exact(LANES))
+    {
+        let (l, n) = (x.l, x.n);
+        let old = V::from_fn(|m| hh[m].branch);
+        // `inv_len` is `1/|old|`, as the last update computed it.
+        let n_old = old.scale(F::from_fn(|m| hh[m].inv_len));
+        let wsum = V::from_fn(|m| p.w[g[m].i as usize]) + V::from_fn(|m| p.w[g[m].j as usize]);
+        let twist = half * wsum.dot(&n) * p.dt;
+        let shear = carry_lanes(V::from_fn(|m| hh[m].shear), &n_old, &n, twist);
+        let du = (l - old) - wsum.cross(&(l + old)).scale(p.quarter_dt);
+        let inv_l0 = F::from_fn(|m| g[m].inv_l0);
+        x.shear = shear + (du - n.scale(n.dot(&du))).scale(inv_l0);
+    }
+    // 3. The law.
+    for (x, st) in groups.iter_mut().zip(sb.chunks_exact_mut(LANES)) {
+        let st: &mut [L::State; LANES] = st.try_into().expect("a whole group");
+        let mut shear = x.shear.to_array();
+        let r = p
+            .law
+            .update_prepared_lanes(&p.prep, st, x.eps_n.0, &mut shear);
+        x.shear = V::from_array(shear);
+        x.normal = F(r.normal);
+        x.stress_t = V::from_array(r.shear);
+        x.stored = F(r.stored);
+        x.damage = F(r.damage_dissipation);
+        x.plastic = F(r.plastic_dissipation);
+    }
+    // 4. Forces, torques, new history and the lane sums.
+    for ((x, g), (hh, oo)) in groups
+        .iter()
+        .zip(gb.chunks_exact(LANES))
+        .zip(hb.chunks_exact_mut(LANES).zip(ob.chunks_exact_mut(LANES)))
+    {
+        let l = x.l;
+        let area = F::from_fn(|m| g[m].area);
+        let f = (x.n.scale(x.normal) + x.stress_t).scale(area);
+        let torque = l.scale(half).cross(&f);
+        let virial = [
+            f.x * l.x,
+            f.y * l.y,
+            f.z * l.z,
+            half * (f.y * l.z + f.z * l.y),
+            half * (f.z * l.x + f.x * l.z),
+            half * (f.x * l.y + f.y * l.x),
+        ];
+        for (acc, v) in sums.virial.iter_mut().zip(virial) {
+            *acc = *acc + v;
         }
-        // 3. The law, two bonds at a time (the last one of an odd batch alone).
-        let mut count = |st: &L::State| {
-            let om = law.damage(st);
-            let intact = om <= 0.0;
-            let broken = !intact && om >= 1.0;
-            p.intact += intact as u64;
-            p.broken += broken as u64;
-            p.damaged += (!intact && !broken) as u64;
-        };
-        for (x, (sp, rp)) in pairs
-            .iter_mut()
-            .zip(sb.chunks_mut(2).zip(resp.chunks_mut(2)))
-        {
-            if let Ok(sp) = <&mut [L::State; 2]>::try_from(&mut *sp) {
-                let mut shear = [x.shear.lane(0), x.shear.lane(1)];
-                let r = law.update_prepared_pair(&prep, sp, x.eps_n.0, &mut shear);
-                x.shear = V2::new(&shear[0], &shear[1]);
-                x.normal = F2::new(r[0].normal, r[1].normal);
-                x.stress_t = V2::new(&r[0].shear, &r[1].shear);
-                rp.copy_from_slice(&r);
-                count(&sp[0]);
-                count(&sp[1]);
-            } else {
-                let st = &mut sp[0];
-                let mut shear = x.shear.lane(0);
-                let r = law.update_prepared(&prep, st, x.eps_n.0[0], &mut shear);
-                x.shear.set_lane(0, &shear);
-                x.normal.0[0] = r.normal;
-                x.stress_t.set_lane(0, &r.shear);
-                rp[0] = r;
-                count(st);
-            }
-        }
-        // 4. Forces, torques, new history and the sums, in bond order.
-        for (k, x) in pairs[..np].iter().enumerate() {
-            let (a, b) = pair_of(gb, k);
-            let (l, n) = (x.l, x.n);
-            let f = (n.scale(x.normal) + x.stress_t).scale(F2::new(a.area, b.area));
-            let torque = l.scale(half).cross(&f);
-            let fm = f.dot(&f).sqrt();
-            let virial = [
-                f.x * l.x,
-                f.y * l.y,
-                f.z * l.z,
-                half * (f.y * l.z + f.z * l.y),
-                half * (f.z * l.x + f.x * l.z),
-                half * (f.x * l.y + f.y * l.x),
-            ];
-            let lanes = if 2 * k + 1 < gb.len() { 2 } else { 1 };
-            for lane in 0..lanes {
-                let m = 2 * k + lane;
-                hb[m] = BondHist {
-                    branch: l.lane(lane),
-                    shear: x.shear.lane(lane),
-                    inv_len: x.inv_len.0[lane],
-                };
-                ob[m] = BondOut {
-                    force: f.lane(lane),
-                    torque: torque.lane(lane),
-                };
-                for (acc, v) in p.virial.iter_mut().zip(&virial) {
-                    *acc += v.0[lane];
-                }
-                let r = &resp[m];
-                let vol = gb[m].area * gb[m].l0;
-                p.stored += r.stored * vol;
-                p.damage += r.damage_dissipation * vol;
-                p.plastic += r.plastic_dissipation * vol;
-                let fm = fm.0[lane];
-                p.force_sum += fm;
-                p.finite &= fm.is_finite();
-                p.max_length = p.max_length.max(x.len.0[lane]);
-            }
+        let vol = area * F::from_fn(|m| g[m].l0);
+        sums.stored = sums.stored + x.stored * vol;
+        sums.damage = sums.damage + x.damage * vol;
+        sums.plastic = sums.plastic + x.plastic * vol;
+        sums.force_sum = sums.force_sum + f.dot(&f).sqrt();
+        sums.max_length = sums.max_length.max(x.len);
+        for m in 0..LANES {
+            hh[m] = BondHist {
+                branch: l.lane(m),
+                shear: x.shear.lane(m),
+                inv_len: x.inv_len.0[m],
+            };
+            oo[m] = BondOut {
+                force: f.lane(m),
+                torque: torque.lane(m),
+            };
         }
     }
-    p
 }
 
 /// The one-bond-at-a-time form of [`bond_chunk`], the reference its
@@ -299,9 +409,15 @@ pub(crate) fn bond_chunk_reference<L: BondLaw>(
     states: &mut [L::State],
     out: &mut [BondOut],
 ) -> BondPartial {
-    let mut p = BondPartial::empty();
+    // Per lane: virial (6), stored, damage, plastic, Σ|f|, longest branch.
+    let mut acc = [[0.0f64; 11]; LANES];
     let prep = law.prepare();
-    for ((b, st), o) in bonds.iter_mut().zip(states.iter_mut()).zip(out.iter_mut()) {
+    for (m, ((b, st), o)) in bonds
+        .iter_mut()
+        .zip(states.iter_mut())
+        .zip(out.iter_mut())
+        .enumerate()
+    {
         let (i, j) = (b.i as usize, b.j as usize);
         let l = h * (s[j] - s[i] + b.shift);
         let len = l.norm();
@@ -322,27 +438,33 @@ pub(crate) fn bond_chunk_reference<L: BondLaw>(
         b.shear = shear;
         *o = BondOut { force: f, torque };
         let vol = b.area * b.l0;
-        p.virial[0] += f.x * l.x;
-        p.virial[1] += f.y * l.y;
-        p.virial[2] += f.z * l.z;
-        p.virial[3] += 0.5 * (f.y * l.z + f.z * l.y);
-        p.virial[4] += 0.5 * (f.z * l.x + f.x * l.z);
-        p.virial[5] += 0.5 * (f.x * l.y + f.y * l.x);
-        p.stored += r.stored * vol;
-        p.damage += r.damage_dissipation * vol;
-        p.plastic += r.plastic_dissipation * vol;
-        let fm = f.norm();
-        p.force_sum += fm;
-        p.finite &= fm.is_finite();
-        p.max_length = p.max_length.max(len);
-        let om = law.damage(st);
-        let intact = om <= 0.0;
-        let broken = !intact && om >= 1.0;
-        p.intact += intact as u64;
-        p.broken += broken as u64;
-        p.damaged += (!intact && !broken) as u64;
+        let a = &mut acc[m % LANES];
+        a[0] += f.x * l.x;
+        a[1] += f.y * l.y;
+        a[2] += f.z * l.z;
+        a[3] += 0.5 * (f.y * l.z + f.z * l.y);
+        a[4] += 0.5 * (f.z * l.x + f.x * l.z);
+        a[5] += 0.5 * (f.x * l.y + f.y * l.x);
+        a[6] += r.stored * vol;
+        a[7] += r.damage_dissipation * vol;
+        a[8] += r.plastic_dissipation * vol;
+        a[9] += f.norm();
+        a[10] = a[10].max(len);
     }
-    p
+    let lanes = |q: usize| acc[1..].iter().fold(acc[0][q], |x, a| x + a[q]);
+    let (intact, broken) = count_states(law, states);
+    BondPartial {
+        virial: std::array::from_fn(lanes),
+        stored: lanes(6),
+        damage: lanes(7),
+        plastic: lanes(8),
+        force_sum: lanes(9),
+        max_length: acc[1..].iter().fold(acc[0][10], |x, a| x.max(a[10])),
+        intact,
+        damaged: bonds.len() as u64 - intact - broken,
+        broken,
+        finite: lanes(9).is_finite(),
+    }
 }
 
 #[cfg(test)]
@@ -373,7 +495,7 @@ mod tests {
         let s: Vec<Vec3> = (0..n).map(|_| Vec3::new(u(1.0), u(1.0), u(1.0))).collect();
         let h = Mat3::new(1e-2, 1e-4, 0.0, 0.0, 1.1e-2, 2e-4, 1e-4, 0.0, 0.9e-2);
         let dt = 1e-6;
-        for (case, count) in [(0usize, 77usize), (1, 64), (2, 33), (3, 1)] {
+        for (case, count) in [(0usize, 77usize), (1, 64), (2, 35), (3, 1), (1, 38), (2, 3)] {
             // Angular velocities: zero, small (|twist| < 1e-3), large.
             let wscale = [0.0, 10.0, 3e3, 1e2][case];
             let w: Vec<Vec3> = (0..n)
@@ -427,7 +549,11 @@ mod tests {
             let mut out = vec![BondOut::default(); count];
             let (mut b2, mut s2, mut o2) = (bonds.clone(), states.clone(), out.clone());
             let (geom, mut hist) = split_bonds(&bonds).unwrap();
+            // The portable lanes (SSE2 here), next to the dispatched ones
+            // (AVX2 where the CPU has it).
+            let (mut h3, mut s3, mut o3) = (hist.clone(), states.clone(), out.clone());
             for _ in 0..3 {
+                let p3 = bond_chunk_lanes(&law, &h, &s, &w, dt, &geom, &mut h3, &mut s3, &mut o3);
                 let p = bond_chunk(
                     &law,
                     &h,
@@ -445,6 +571,9 @@ mod tests {
                 assert_eq!(format!("{bonds:?}"), format!("{b2:?}"), "case {case}");
                 assert_eq!(format!("{states:?}"), format!("{s2:?}"), "case {case}");
                 assert_eq!(format!("{out:?}"), format!("{o2:?}"), "case {case}");
+                assert_eq!(format!("{p3:?}"), format!("{q:?}"), "case {case}");
+                assert_eq!(join_bonds(&geom, &h3), b2, "case {case}");
+                assert_eq!((&s3, &o3), (&s2, &o2), "case {case}");
             }
         }
     }

@@ -27,7 +27,7 @@ pub mod energy;
 pub mod engine;
 pub mod integrate;
 pub mod kinematics;
-pub(crate) mod pair;
+pub(crate) mod lanes;
 pub mod params;
 pub mod state;
 pub mod timestep;
@@ -39,7 +39,7 @@ pub use cell_motion::{polar_decomposition, CellMotion};
 pub use checkpoint::Checkpoint;
 pub use elastic::{affine_stiffness, dynamic_stiffness, StiffnessParams};
 pub use energy::Energies;
-pub use engine::{BondCounts, Engine, StepReport};
+pub use engine::{on_pool, BondCounts, Engine, StepReport};
 pub use params::DemParams;
 
 /// Fixed chunk length of every parallel pass; it, not the thread count,

@@ -224,6 +224,15 @@ pub struct BondOut {
     pub torque: Vec3,
 }
 
+impl BondOut {
+    /// `[force, torque]` as six numbers.
+    #[inline(always)]
+    pub(crate) fn as_array(&self) -> [f64; 6] {
+        let (f, t) = (&self.force, &self.torque);
+        [f.x, f.y, f.z, t.x, t.y, t.z]
+    }
+}
+
 /// Scratch buffers of a step; they carry nothing between steps.
 #[derive(Debug, Clone, Default)]
 pub struct Scratch {
