@@ -14,6 +14,7 @@
 
 use super::state::{Adjacency, BondOut};
 use crate::{Mat3, Vec3};
+use multiversion::multiversion;
 
 /// Sums of one chunk of particles.
 #[derive(Debug, Clone, Copy, Default)]
@@ -60,26 +61,9 @@ pub(crate) struct ParticleChunk<'a> {
 }
 
 /// Gathers, damps and integrates one chunk of particles (compiled for
-/// AVX2 where the CPU has it; bitwise the same results either way).
+/// AVX2 too, used where the CPU has it; bitwise the same results).
+#[multiversion(targets("x86_64+avx2"))]
 pub(crate) fn particle_chunk(
-    c: ParticleChunk<'_>,
-    adj: &Adjacency,
-    out: &[BondOut],
-    h_inv: &Mat3,
-    dt: f64,
-    lambda: f64,
-) -> ParticlePartial {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { particle_chunk_avx2(c, adj, out, h_inv, dt, lambda) };
-    }
-    particle_chunk_portable(c, adj, out, h_inv, dt, lambda)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn particle_chunk_avx2(
     c: ParticleChunk<'_>,
     adj: &Adjacency,
     out: &[BondOut],

@@ -23,6 +23,7 @@ use super::{
     state::{BondGeom, BondHist, BondOut},
 };
 use crate::{law::BondLaw, Mat3, Vec3};
+use multiversion::multiversion;
 
 /// Sums of one chunk of bonds.
 #[derive(Debug, Clone, Copy, Default)]
@@ -198,34 +199,13 @@ struct Pass<'a, L: BondLaw> {
 /// The work is split into phases over batches of [`BATCH`] bonds
 /// (kinematics, shear carry, law, forces), the arithmetic [`LANES`] bonds
 /// at a time; every bond sees exactly the operations of the one-bond form
-/// (see the `reference` test). With AVX2 the same operations run four
-/// lanes per instruction; results are bitwise equal either way.
+/// (see the `reference` test). Where the CPU has AVX2 the same operations
+/// run four lanes per instruction (no FMA: every product and sum is
+/// rounded as in the portable code), so results are bitwise equal either
+/// way.
+#[multiversion(targets("x86_64+avx2"))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn bond_chunk<L: BondLaw>(
-    law: &L,
-    h: &Mat3,
-    s: &[Vec3],
-    w: &[Vec3],
-    dt: f64,
-    geom: &[BondGeom],
-    hist: &mut [BondHist],
-    states: &mut [L::State],
-    out: &mut [BondOut],
-) -> BondPartial {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { bond_chunk_avx2(law, h, s, w, dt, geom, hist, states, out) };
-    }
-    bond_chunk_lanes(law, h, s, w, dt, geom, hist, states, out)
-}
-
-/// [`bond_chunk_lanes`] compiled for AVX2 (no FMA: every product and sum
-/// is rounded as in the portable code).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[allow(clippy::too_many_arguments)]
-fn bond_chunk_avx2<L: BondLaw>(
     law: &L,
     h: &Mat3,
     s: &[Vec3],
