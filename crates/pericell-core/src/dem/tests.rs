@@ -273,6 +273,35 @@ fn bitwise_identical_for_any_thread_count() {
     assert_eq!(a, c);
 }
 
+/// A cell of several chunks of particles and bonds, so every thread count
+/// up to 3 splits both passes into non-empty runs.
+#[test]
+fn bitwise_identical_over_runs_of_several_chunks() {
+    let spec = PackingSpec {
+        particles: 2500,
+        radius: 1e-3,
+        polydispersity: 0.1,
+        seed: 3,
+    };
+    let (p, _) = crate::generate_packing(&spec, &CompactionParams::default(), &mut |_| {}).unwrap();
+    let net = BondNetwork::build(&p, 1.5).unwrap();
+    assert!(net.bonds.len() > 10 * crate::dem::CHUNK);
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                let mut eng = Engine::new(&p, &net, damage_law(), DemParams::default()).unwrap();
+                uniaxial(&mut eng, 2e-6, 60);
+                (eng.checkpoint(), *eng.energies())
+            })
+    };
+    let a = run(1);
+    assert_eq!(a, run(2));
+    assert_eq!(a, run(3));
+}
+
 #[test]
 fn restart_from_json_continues_bitwise() {
     let (p, net) = random_model();
