@@ -143,8 +143,16 @@ fn parallel_runs<T: Send, R: Send>(runs: Vec<T>, f: impl Fn(T) -> R + Sync) -> V
             started.fetch_add(1, SeqCst);
             let r = f(run);
             finished.fetch_add(1, SeqCst);
+            // After a short spin, yield: on a machine with more threads than
+            // cores the run waited for may need this core.
+            let mut spins = 0u32;
             while finished.load(SeqCst) < started.load(SeqCst) {
-                std::hint::spin_loop();
+                if spins < 1 << 14 {
+                    spins += 1;
+                    std::hint::spin_loop();
+                } else {
+                    std::thread::yield_now();
+                }
             }
             r
         })
