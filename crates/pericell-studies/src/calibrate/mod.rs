@@ -966,20 +966,19 @@ pub struct CalibrationOutcome {
     pub envelope: Option<EnvelopeReport>,
 }
 
-/// Calibrate `targets` into `dir`.
-pub fn run_calibration(
+/// The evaluation log of `dir`: the records a previous, interrupted run
+/// left (refused without `resume`, or for other targets), cut after the
+/// last whole line, and the log opened for appending.
+fn open_log(
     targets: &TargetsFile,
     dir: &Path,
-    options: &CalibrateOptions,
-    progress: &mut (dyn FnMut(&str) + Send),
-) -> Result<CalibrationOutcome, RunError> {
-    let t0 = Instant::now();
-    std::fs::create_dir_all(dir).map_err(|e| io_err("create folder", dir, e))?;
+    resume: bool,
+) -> Result<(Vec<EvaluationRecord>, std::fs::File), RunError> {
     let log_path = dir.join("evaluations.jsonl");
     let input_path = dir.join("targets.json");
     let mut logged = Vec::new();
     if log_path.is_file() || input_path.is_file() {
-        if !options.resume {
+        if !resume {
             return Err(invalid(format!(
                 "`{}` holds a calibration; pass --resume to continue it or use another folder",
                 dir.display()
@@ -1023,6 +1022,155 @@ pub fn run_calibration(
         .append(true)
         .open(&log_path)
         .map_err(|e| io_err("open", &log_path, e))?;
+    Ok((logged, log))
+}
+
+/// The orientation scan again at the calibrated parameters (when asked
+/// and there is more than one angle): are the chosen angles still the most
+/// brittle?
+fn recheck_orientation(
+    cal: &mut Calibrator<'_>,
+    p: &MicroParameters,
+    cells: &[(CellKind, u64, f64)],
+    angles: &[f64],
+    theta_t: f64,
+    theta_c: f64,
+) -> Result<Orientations, RunError> {
+    let mut orientation = Orientations {
+        angles: angles.to_vec(),
+        tension: theta_t,
+        compression: theta_c,
+        recheck_tension: None,
+        recheck_compression: None,
+        recheck_peaks: Vec::new(),
+    };
+    if cal.t.calibration.recheck_orientation && angles.len() > 1 {
+        let (_, rc) = cal.evaluate("recheck", p, cells)?;
+        orientation.recheck_tension = Some(most_brittle(&rc, CellKind::Tension));
+        orientation.recheck_compression = Some(most_brittle(&rc, CellKind::Compression));
+        orientation.recheck_peaks = angles
+            .iter()
+            .map(|&a| {
+                let peak = |k: CellKind| {
+                    rc.iter()
+                        .find(|c| c.kind == k && c.orientation == a)
+                        .map(|c| c.peak_stress)
+                };
+                (a, peak(CellKind::Tension), peak(CellKind::Compression))
+            })
+            .collect();
+    }
+    Ok(orientation)
+}
+
+/// The plane-stress failure envelope of the calibrated material (when
+/// asked), on the first packing at the tension angle.
+fn envelope_stage(
+    cal: &mut Calibrator<'_>,
+    p: &MicroParameters,
+    theta_t: f64,
+) -> Result<Option<EnvelopeReport>, RunError> {
+    let targets = cal.t;
+    if targets.calibration.envelope_paths == 0 {
+        return Ok(None);
+    }
+    (cal.progress)("failure envelope of the calibrated material");
+    let mut cfg = cal.cell_config(p, CellKind::Tension, targets.model.seeds[0], theta_t);
+    cfg.output.every = 50;
+    let e = targets.targets.young.value;
+    let opts = EnvelopeOptions {
+        angles: envelope_angles(targets.calibration.envelope_paths)?,
+        stop_fraction: 0.9,
+        min_final_strain: 4.0 * targets.targets.compressive_strength.value / e,
+        sweep: SweepOptions::default(),
+    };
+    let rep = run_envelope_study(
+        &[ParameterSet {
+            name: "calibrated".into(),
+            config: cfg,
+        }],
+        &opts,
+        &cal.dir.join("envelope"),
+        &mut |_| {},
+    )?;
+    Ok(Some(rep))
+}
+
+/// Joint refinement: the full batch at the staged point, then Nelder–Mead
+/// on the first `nvar` inelastic variables (`nvar = 4` adds φ) if a target
+/// is still out of tolerance, with at most `max` further evaluations.
+/// `candidates` are the compression limits the cycles found (unless
+/// `staged_ok`): those still out of tolerance here become limits.
+fn joint_stage(
+    cal: &mut Calibrator<'_>,
+    p: &MicroParameters,
+    cells: &[(CellKind, u64, f64)],
+    nvar: usize,
+    max: usize,
+    (staged_ok, candidates): (bool, Vec<(Quantity, Limit)>),
+    limits: &mut Vec<Limit>,
+) -> Result<(MicroParameters, StageSummary), RunError> {
+    let (rec, _) = cal.evaluate("joint", p, cells)?;
+    for (q, l) in candidates {
+        let (v, tol, _) = cal.target(q).expect("target");
+        let still =
+            Calibrator::response(&rec.responses, q).is_none_or(|y| ((y - v) / v).abs() > tol);
+        if still && !staged_ok {
+            limits.push(l);
+            cal.infeasible.push(q);
+        }
+    }
+    let qs = cal.active();
+    let (m, ok) = cal.misfit(&rec.responses, &qs);
+    let e0 = Evaluation {
+        residual: vec![],
+        misfit: m,
+        good_enough: ok,
+    };
+    let x0 = to_vars(p);
+    let base = *p;
+    let res = nelder_mead(
+        &x0[..nvar],
+        e0,
+        0.1,
+        &LO[..nvar],
+        &HI[..nvar],
+        0.01,
+        max,
+        &mut |x: &[f64]| {
+            let phi = if nvar == 4 { x[3] } else { x0[3] };
+            let q = from_vars(&base, &[x[0], x[1], x[2], phi]);
+            let (rec, _) = cal.evaluate("joint", &q, cells)?;
+            let (m, ok) = cal.misfit(&rec.responses, &qs);
+            Ok::<_, RunError>(Evaluation {
+                residual: vec![],
+                misfit: m,
+                good_enough: ok,
+            })
+        },
+    )?;
+    let phi = if nvar == 4 { res.x[3] } else { x0[3] };
+    let stage = StageSummary {
+        name: "joint".into(),
+        evaluations: res.evaluations + 1,
+        end: Some(res.end),
+    };
+    Ok((
+        from_vars(&base, &[res.x[0], res.x[1], res.x[2], phi]),
+        stage,
+    ))
+}
+
+/// Calibrate `targets` into `dir`.
+pub fn run_calibration(
+    targets: &TargetsFile,
+    dir: &Path,
+    options: &CalibrateOptions,
+    progress: &mut (dyn FnMut(&str) + Send),
+) -> Result<CalibrationOutcome, RunError> {
+    let t0 = Instant::now();
+    std::fs::create_dir_all(dir).map_err(|e| io_err("create folder", dir, e))?;
+    let (logged, log) = open_log(targets, dir, options.resume)?;
     let pk = packings(targets, dir, progress)?;
     let mut memo = HashMap::new();
     for r in &logged {
@@ -1297,60 +1445,20 @@ pub fn run_calibration(
         .retain(|c| c.0 != CellKind::Biaxial || !cal.infeasible.contains(&Quantity::Biaxial));
     let fit_phi = want_biaxial && !cal.infeasible.contains(&Quantity::Biaxial);
     let nvar = if fit_phi { 4 } else { 3 };
-    {
-        let (rec, _) = cal.evaluate("joint", &p, &joint_cells)?;
-        if !staged_ok {
-            used += 1;
-        }
-        // A compression target the cycles could not reach and that is still
-        // out of tolerance here is a limit.
-        for (q, l) in comp_limits.drain(..) {
-            let (v, tol, _) = cal.target(q).expect("target");
-            let still =
-                Calibrator::response(&rec.responses, q).is_none_or(|y| ((y - v) / v).abs() > tol);
-            if still && !staged_ok {
-                limits.push(l);
-                cal.infeasible.push(q);
-            }
-        }
-        let qs = cal.active();
-        let (m, ok) = cal.misfit(&rec.responses, &qs);
-        let e0 = Evaluation {
-            residual: vec![],
-            misfit: m,
-            good_enough: ok,
-        };
-        let x0 = to_vars(&p);
-        let base = p;
-        let max = budget.saturating_sub(used);
-        let res = nelder_mead(
-            &x0[..nvar],
-            e0,
-            0.1,
-            &LO[..nvar],
-            &HI[..nvar],
-            0.01,
-            max,
-            &mut |x: &[f64]| {
-                let phi = if nvar == 4 { x[3] } else { x0[3] };
-                let q = from_vars(&base, &[x[0], x[1], x[2], phi]);
-                let (rec, _) = cal.evaluate("joint", &q, &joint_cells)?;
-                let (m, ok) = cal.misfit(&rec.responses, &qs);
-                Ok::<_, RunError>(Evaluation {
-                    residual: vec![],
-                    misfit: m,
-                    good_enough: ok,
-                })
-            },
-        )?;
-        let phi = if nvar == 4 { res.x[3] } else { x0[3] };
-        p = from_vars(&base, &[res.x[0], res.x[1], res.x[2], phi]);
-        stages.push(StageSummary {
-            name: "joint".into(),
-            evaluations: res.evaluations + 1,
-            end: Some(res.end),
-        });
+    if !staged_ok {
+        used += 1;
     }
+    let (q, stage) = joint_stage(
+        &mut cal,
+        &p,
+        &joint_cells,
+        nvar,
+        budget.saturating_sub(used),
+        (staged_ok, comp_limits),
+        &mut limits,
+    )?;
+    p = q;
+    stages.push(stage);
 
     // Uncertainty over the seeds.
     let mut final_request = Vec::new();
@@ -1369,29 +1477,8 @@ pub fn run_calibration(
     });
 
     // Orientation re-check.
-    let mut orientation = Orientations {
-        angles: angles.clone(),
-        tension: theta_t,
-        compression: theta_c,
-        recheck_tension: None,
-        recheck_compression: None,
-        recheck_peaks: Vec::new(),
-    };
-    if targets.calibration.recheck_orientation && angles.len() > 1 {
-        let (_, rc) = cal.evaluate("recheck", &p, &cells)?;
-        orientation.recheck_tension = Some(most_brittle(&rc, CellKind::Tension));
-        orientation.recheck_compression = Some(most_brittle(&rc, CellKind::Compression));
-        orientation.recheck_peaks = angles
-            .iter()
-            .map(|&a| {
-                let peak = |k: CellKind| {
-                    rc.iter()
-                        .find(|c| c.kind == k && c.orientation == a)
-                        .map(|c| c.peak_stress)
-                };
-                (a, peak(CellKind::Tension), peak(CellKind::Compression))
-            })
-            .collect();
+    let orientation = recheck_orientation(&mut cal, &p, &cells, &angles, theta_t, theta_c)?;
+    if orientation.recheck_tension.is_some() {
         stages.push(StageSummary {
             name: "recheck".into(),
             evaluations: 1,
@@ -1400,30 +1487,7 @@ pub fn run_calibration(
     }
 
     // Envelope.
-    let envelope = if targets.calibration.envelope_paths > 0 {
-        (cal.progress)("failure envelope of the calibrated material");
-        let mut cfg = cal.cell_config(&p, CellKind::Tension, seed0, theta_t);
-        cfg.output.every = 50;
-        let e = targets.targets.young.value;
-        let opts = EnvelopeOptions {
-            angles: envelope_angles(targets.calibration.envelope_paths)?,
-            stop_fraction: 0.9,
-            min_final_strain: 4.0 * targets.targets.compressive_strength.value / e,
-            sweep: SweepOptions::default(),
-        };
-        let rep = run_envelope_study(
-            &[ParameterSet {
-                name: "calibrated".into(),
-                config: cfg,
-            }],
-            &opts,
-            &dir.join("envelope"),
-            &mut |_| {},
-        )?;
-        Some(rep)
-    } else {
-        None
-    };
+    let envelope = envelope_stage(&mut cal, &p, theta_t)?;
 
     // Summary.
     let params = p;
