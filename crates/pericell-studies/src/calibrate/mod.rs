@@ -864,17 +864,26 @@ struct Elastic {
     young_bond: f64,
     shear_ratio: f64,
     limit: Option<Limit>,
+    /// E and ν of the packing's static stiffness at these E_b, G_b (the
+    /// elastic constants never change after this stage).
+    achieved: (f64, f64),
 }
 
 fn elastic_stage(t: &TargetsFile, packing: &Packing) -> Result<Elastic, RunError> {
     let net = BondNetwork::build(packing, t.model.interaction_ratio)?;
     let solver = StaticSolver::new(packing, &net)?;
     let (e, nu) = (t.targets.young.value, t.targets.poisson.value);
+    let achieved = |young_bond: f64, shear_ratio: f64| -> Result<(f64, f64), RunError> {
+        let c = solver.stiffness(young_bond, shear_ratio * young_bond)?;
+        let iso = nearest_isotropic(&c.voigt);
+        Ok((iso.young, iso.poisson))
+    };
     match pericell_static::calibrate(&solver, e, nu, &CalibrationOptions::default()) {
         Ok(c) => Ok(Elastic {
             young_bond: c.young_bond,
             shear_ratio: c.shear_ratio,
             limit: None,
+            achieved: achieved(c.young_bond, c.shear_ratio)?,
         }),
         Err(InverseError::PoissonOutOfRange { min, max, .. }) => {
             let closest = nu.clamp(min, max);
@@ -896,6 +905,7 @@ fn elastic_stage(t: &TargetsFile, packing: &Packing) -> Result<Elastic, RunError
             Ok(Elastic {
                 young_bond: c.young_bond,
                 shear_ratio: c.shear_ratio,
+                achieved: achieved(c.young_bond, c.shear_ratio)?,
                 limit: Some(Limit {
                     quantity: "poisson".into(),
                     target: nu,
@@ -908,7 +918,7 @@ fn elastic_stage(t: &TargetsFile, packing: &Packing) -> Result<Elastic, RunError
     }
 }
 
-/// E and ν of the static stiffness of each packing at `E_b`, `G_b`.
+/// E and ν of the static stiffness of each of `packings` at `E_b`, `G_b`.
 fn static_constants(
     t: &TargetsFile,
     packings: &[(u64, PathBuf, Packing)],
@@ -1491,7 +1501,8 @@ pub fn run_calibration(
 
     // Summary.
     let params = p;
-    let statics = static_constants(targets, &pk, &params)?;
+    let mut statics = vec![elastic.achieved];
+    statics.extend(static_constants(targets, &pk[1..], &params)?);
     let history = std::mem::take(&mut cal.history);
     let infeasible = cal.infeasible.clone();
     let mut summary = report::summarize(
