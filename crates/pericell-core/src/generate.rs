@@ -723,15 +723,11 @@ mod tests {
     #[test]
     fn deterministic_across_thread_counts() {
         let run = |threads: usize| {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap()
-                .install(|| {
-                    generate_packing(&spec(400, 9, 0.1), &Default::default(), &mut |_| {})
-                        .unwrap()
-                        .0
-                })
+            crate::with_threads(threads, || {
+                generate_packing(&spec(400, 9, 0.1), &Default::default(), &mut |_| {})
+                    .unwrap()
+                    .0
+            })
         };
         let a = run(1);
         let b = run(2);

@@ -19,6 +19,17 @@ pub mod packing;
 pub mod rng;
 pub mod voigt;
 
+/// `f` on a fresh rayon pool of `threads` threads (tests of thread-count
+/// independence).
+#[cfg(test)]
+pub(crate) fn with_threads<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("a thread pool")
+        .install(f)
+}
+
 pub use bonds::{Bond, BondNetwork, BondStats};
 pub use cell::PeriodicCell;
 pub use error::CoreError;

@@ -255,15 +255,11 @@ fn energy_balance_closes_through_damage() {
 fn bitwise_identical_for_any_thread_count() {
     let (p, net) = random_model();
     let run = |threads: usize| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| {
-                let mut eng = Engine::new(p, net, damage_law(), DemParams::default()).unwrap();
-                uniaxial(&mut eng, 1e-6, 200);
-                eng.checkpoint()
-            })
+        crate::with_threads(threads, || {
+            let mut eng = Engine::new(p, net, damage_law(), DemParams::default()).unwrap();
+            uniaxial(&mut eng, 1e-6, 200);
+            eng.checkpoint()
+        })
     };
     let a = run(1);
     let b = run(2);
@@ -287,15 +283,11 @@ fn bitwise_identical_over_runs_of_several_chunks() {
     let net = BondNetwork::build(&p, 1.5).unwrap();
     assert!(net.bonds.len() > 10 * crate::dem::CHUNK);
     let run = |threads: usize| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| {
-                let mut eng = Engine::new(&p, &net, damage_law(), DemParams::default()).unwrap();
-                uniaxial(&mut eng, 2e-6, 60);
-                (eng.checkpoint(), *eng.energies())
-            })
+        crate::with_threads(threads, || {
+            let mut eng = Engine::new(&p, &net, damage_law(), DemParams::default()).unwrap();
+            uniaxial(&mut eng, 2e-6, 60);
+            (eng.checkpoint(), *eng.energies())
+        })
     };
     let a = run(1);
     assert_eq!(a, run(2));
