@@ -383,20 +383,24 @@ impl BondLaw for DamagePlasticLaw {
     }
 }
 
+/// The damage law of the unit tests.
+#[cfg(test)]
+pub(crate) fn test_law() -> DamagePlasticLaw {
+    DamagePlasticLaw {
+        young: 30e9,
+        shear: 9e9,
+        eps0: 1e-4,
+        epsf: 1e-3,
+        cohesion: 3e6,
+        friction_angle: 0.5,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    fn law() -> DamagePlasticLaw {
-        DamagePlasticLaw {
-            young: 30e9,
-            shear: 9e9,
-            eps0: 1e-4,
-            epsf: 1e-3,
-            cohesion: 3e6,
-            friction_angle: 0.5,
-        }
-    }
+    use super::test_law as law;
 
     /// Bilinear envelope: E ε up to ε0, linear to zero at εf.
     fn envelope(l: &DamagePlasticLaw, eps: f64) -> f64 {

@@ -452,7 +452,7 @@ mod tests {
     use super::*;
     use crate::{
         dem::state::{join_bonds, split_bonds, BondData},
-        law::{DamagePlasticLaw, DamageState},
+        law::DamageState,
         rng::{RandomStream, Stream},
     };
 
@@ -462,14 +462,7 @@ mod tests {
     #[test]
     fn lanes_are_bitwise_the_reference() {
         let mut rng = RandomStream::new(11, Stream::Perturbation);
-        let law = DamagePlasticLaw {
-            young: 30e9,
-            shear: 9e9,
-            eps0: 1e-4,
-            epsf: 1e-3,
-            cohesion: 3e6,
-            friction_angle: 0.5,
-        };
+        let law = crate::law::test_law();
         let n = 64;
         let mut u = |a: f64| rng.uniform_in(-a, a);
         let s: Vec<Vec3> = (0..n).map(|_| Vec3::new(u(1.0), u(1.0), u(1.0))).collect();

@@ -90,6 +90,18 @@ pub(crate) struct BondGeom {
 }
 
 impl BondGeom {
+    /// Geometry with `inv_l0 = 1/l0`.
+    pub fn new(i: u32, j: u32, l0: f64, area: f64, shift: [i8; 3]) -> Self {
+        Self {
+            i,
+            j,
+            l0,
+            area,
+            inv_l0: 1.0 / l0,
+            shift,
+        }
+    }
+
     /// The shift as floats, exactly as [`BondData::shift`].
     #[inline(always)]
     pub fn shift_vec(&self) -> Vec3 {
@@ -132,14 +144,7 @@ pub(crate) fn shift_i8(k: &Vec3) -> Option<[i8; 3]> {
 pub(crate) fn split_bonds(bonds: &[BondData]) -> Option<(Vec<BondGeom>, Vec<BondHist>)> {
     let mut geom = Vec::with_capacity(bonds.len());
     for b in bonds {
-        geom.push(BondGeom {
-            i: b.i,
-            j: b.j,
-            l0: b.l0,
-            area: b.area,
-            inv_l0: 1.0 / b.l0,
-            shift: shift_i8(&b.shift)?,
-        });
+        geom.push(BondGeom::new(b.i, b.j, b.l0, b.area, shift_i8(&b.shift)?));
     }
     let hist = bonds
         .iter()
@@ -273,14 +278,13 @@ pub(crate) fn bonds_from_network(
         let shift = crate::cell::shift_vec(b.shift);
         let branch = h * (s[b.j as usize] - s[b.i as usize] + shift);
         let l0 = branch.norm();
-        geom.push(BondGeom {
-            i: b.i,
-            j: b.j,
+        geom.push(BondGeom::new(
+            b.i,
+            b.j,
             l0,
-            area: b.area,
-            inv_l0: 1.0 / l0,
-            shift: b.shift.map(|k| k as i8),
-        });
+            b.area,
+            b.shift.map(|k| k as i8),
+        ));
         hist.push(BondHist::new(branch, Vec3::zeros()));
     }
     (geom, hist)

@@ -17,16 +17,7 @@ fn elastic() -> ElasticLaw {
     }
 }
 
-fn damage_law() -> DamagePlasticLaw {
-    DamagePlasticLaw {
-        young: 30e9,
-        shear: 9e9,
-        eps0: 1e-4,
-        epsf: 1e-3,
-        cohesion: 3e6,
-        friction_angle: 0.5,
-    }
-}
+use crate::law::test_law as damage_law;
 
 fn fcc_model(m: usize) -> (Packing, BondNetwork) {
     let r = 1e-3;
