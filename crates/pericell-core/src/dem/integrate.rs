@@ -4,7 +4,8 @@
 //! Each particle sums its bonds' forces in the fixed order of its
 //! adjacency lists: the bonds where it is `i`, minus those where it is
 //! `j`. Non-viscous local damping acts per component on the fluctuation:
-//! `F_d = −λ sign(v) |F|` (the same for torques and `ω`). Then `v_{n+½} = v_{n−½} + (F + F_d) dt/m`, `s += H⁻¹ v_{n+½} dt`.
+//! `F_d = −λ sign(v) |F|` (the same for torques and `ω`). Then
+//! `v_{n+½} = v_{n−½} + (F + F_d) dt/m`, `s += H⁻¹ v_{n+½} dt`.
 //!
 //! The kinetic energy at step `n` is `½ m v_{n−½}·v_{n+½}` (plus the
 //! rotational analogue): with it, leapfrog conserves `K + U` exactly for a
