@@ -8,10 +8,10 @@
 //! exactly. Before adding `(I − nn) Δu / l0`, the stored elastic shear
 //! strain is carried with the bond frame: the minimal rotation taking the
 //! old normal to the new one, then the mean twist `½(ω_i + ω_j)·n dt`
-//! about `n` (both exact rotations, see [`carry_shear`]). A rigid motion
+//! about `n` (both exact rotations, see `carry_shear`). A rigid motion
 //! of a pair thus gives no strain.
 //!
-//! The pass runs [`LANES`] bonds side by side (see [`super::lanes`]); the
+//! The pass runs [`LANES`] bonds side by side (see `dem::lanes`); the
 //! chunk sums are kept per lane (bond `m` of a chunk in lane `m mod LANES`,
 //! in bond order) and the lanes added in order at the end, so they depend
 //! on the fixed chunks only, not on threads or on the instruction set.
@@ -132,7 +132,7 @@ pub(crate) fn carry_shear(u: Vec3, n_old: &Vec3, n_new: &Vec3, twist: f64) -> Ve
     r * cs + n_new.cross(&r) * sn
 }
 
-/// `sin, cos` of a twist angle as in [`carry_shear`].
+/// `sin, cos` of a twist angle as in `carry_shear`.
 #[inline]
 fn twist_sin_cos(t: f64) -> (f64, f64) {
     if t.abs() < SMALL_TWIST {
@@ -142,7 +142,7 @@ fn twist_sin_cos(t: f64) -> (f64, f64) {
     }
 }
 
-/// [`carry_shear`] for [`LANES`] bonds (bitwise the same per lane).
+/// `carry_shear` for [`LANES`] bonds (bitwise the same per lane).
 #[inline(always)]
 fn carry_lanes(u: V, n_old: &V, n_new: &V, twist: F) -> V {
     let one = F::splat(1.0);
