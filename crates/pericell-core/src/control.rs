@@ -24,37 +24,14 @@
 //! softens. Stress-controlled increments are capped at a multiple of the
 //! driving increment so that a poor estimate cannot jolt the cell.
 
+use crate::tensor::{
+    stiffness_voigt_to_mandel, strain_mandel_to_voigt, strain_voigt_to_mandel,
+    stress_voigt_to_mandel, to_matrix,
+};
 use nalgebra::{Matrix6, Vector6};
 use serde::{Deserialize, Serialize};
 
 const S2: f64 = std::f64::consts::SQRT_2;
-
-/// Voigt strain (engineering shears) → Mandel.
-pub fn strain_voigt_to_mandel(e: &[f64; 6]) -> Vector6<f64> {
-    Vector6::new(e[0], e[1], e[2], e[3] / S2, e[4] / S2, e[5] / S2)
-}
-
-/// Mandel strain → Voigt (engineering shears).
-pub fn strain_mandel_to_voigt(e: &Vector6<f64>) -> [f64; 6] {
-    [e[0], e[1], e[2], e[3] * S2, e[4] * S2, e[5] * S2]
-}
-
-/// Voigt stress → Mandel.
-pub fn stress_voigt_to_mandel(s: &[f64; 6]) -> Vector6<f64> {
-    Vector6::new(s[0], s[1], s[2], s[3] * S2, s[4] * S2, s[5] * S2)
-}
-
-/// Mandel stress → Voigt.
-pub fn stress_mandel_to_voigt(s: &Vector6<f64>) -> [f64; 6] {
-    [s[0], s[1], s[2], s[3] / S2, s[4] / S2, s[5] / S2]
-}
-
-/// Voigt stiffness (Voigt strain with engineering shears → Voigt stress) →
-/// Mandel stiffness.
-pub fn stiffness_voigt_to_mandel(c: &[[f64; 6]; 6]) -> Matrix6<f64> {
-    let w = |i: usize| if i < 3 { 1.0 } else { S2 };
-    Matrix6::from_fn(|i, j| c[i][j] * w(i) * w(j))
-}
 
 /// A piecewise-linear function of the progress parameter, constant beyond
 /// its first and last knots.
@@ -256,7 +233,7 @@ impl MixedControl {
     /// (e.g. the affine stiffness of the bond list).
     pub fn new(path: LoadPath, c0: &[[f64; 6]; 6], params: ControlParams) -> Self {
         let q = path.q();
-        let k = q * stiffness_voigt_to_mandel(c0) * q.transpose();
+        let k = q * to_matrix(&stiffness_voigt_to_mandel(c0)) * q.transpose();
         Self {
             path,
             params,

@@ -17,7 +17,7 @@ pub mod law;
 pub mod neighbors;
 pub mod packing;
 pub mod rng;
-pub mod voigt;
+pub mod tensor;
 
 /// `f` on a fresh rayon pool of `threads` threads (tests of thread-count
 /// independence).

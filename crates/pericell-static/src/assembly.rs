@@ -356,7 +356,7 @@ pub(crate) fn affine_columns(layout: &Layout, positions: &[pericell_core::Vec3])
     for c in 0..6 {
         let mut e = [0.0; 6];
         e[c] = 1.0;
-        let em = pericell_core::voigt::voigt_to_strain(&e);
+        let em = pericell_core::tensor::voigt_to_strain(&e);
         for (q, &p) in layout.node_particle.iter().enumerate() {
             let u = em * (positions[p as usize] - x0);
             for r in 0..3 {

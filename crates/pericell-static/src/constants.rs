@@ -28,53 +28,14 @@
 //! stiffness rotates as `C'_M = Q C_M Qᵀ`.
 
 use crate::StaticError;
-use nalgebra::Matrix6;
-use pericell_core::{voigt::VOIGT_PAIRS, Mat3, Vec3};
+
+pub use pericell_core::tensor::{
+    compliance_mandel_to_voigt, compliance_voigt_to_mandel, from_matrix, mandel_rotation,
+    stiffness_mandel_to_voigt, stiffness_voigt_to_mandel, to_matrix, Voigt6,
+};
+use pericell_core::tensor::{MANDEL_WEIGHTS as W, VOIGT_PAIRS};
+use pericell_core::{Mat3, Vec3};
 use serde::{Deserialize, Serialize};
-
-/// A 6×6 matrix in row-major nested arrays (Voigt or Mandel form).
-pub type Voigt6 = [[f64; 6]; 6];
-
-/// The Mandel weights `W = diag(1, 1, 1, √2, √2, √2)`.
-const W: [f64; 6] = [
-    1.0,
-    1.0,
-    1.0,
-    std::f64::consts::SQRT_2,
-    std::f64::consts::SQRT_2,
-    std::f64::consts::SQRT_2,
-];
-
-/// Nested arrays → nalgebra matrix.
-pub fn to_matrix(c: &Voigt6) -> Matrix6<f64> {
-    Matrix6::from_fn(|i, j| c[i][j])
-}
-
-/// nalgebra matrix → nested arrays.
-pub fn from_matrix(m: &Matrix6<f64>) -> Voigt6 {
-    std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)]))
-}
-
-/// Voigt stiffness → Mandel stiffness, `C_M = W C_V W`.
-pub fn stiffness_voigt_to_mandel(c: &Voigt6) -> Voigt6 {
-    std::array::from_fn(|i| std::array::from_fn(|j| c[i][j] * W[i] * W[j]))
-}
-
-/// Mandel stiffness → Voigt stiffness, `C_V = W⁻¹ C_M W⁻¹`.
-pub fn stiffness_mandel_to_voigt(c: &Voigt6) -> Voigt6 {
-    std::array::from_fn(|i| std::array::from_fn(|j| c[i][j] / (W[i] * W[j])))
-}
-
-/// Voigt compliance (maps Voigt stress to Voigt strain) → Mandel
-/// compliance, `S_M = W⁻¹ S_V W⁻¹`.
-pub fn compliance_voigt_to_mandel(s: &Voigt6) -> Voigt6 {
-    stiffness_mandel_to_voigt(s)
-}
-
-/// Mandel compliance → Voigt compliance, `S_V = W S_M W`.
-pub fn compliance_mandel_to_voigt(s: &Voigt6) -> Voigt6 {
-    stiffness_voigt_to_mandel(s)
-}
 
 /// Inverse of a 6×6 matrix; in Voigt form the inverse of a stiffness is the
 /// compliance that maps Voigt stress to Voigt strain (engineering shears).
@@ -212,34 +173,6 @@ pub fn axial_young(c: &Voigt6) -> Result<[f64; 3], StaticError> {
     Ok([Vec3::x(), Vec3::y(), Vec3::z()].map(|n| directional_young_from_compliance(&sm, &n)))
 }
 
-/// The orthonormal Mandel basis tensor `B_k`.
-fn mandel_basis(k: usize) -> Mat3 {
-    let (i, j) = VOIGT_PAIRS[k];
-    let mut b = Mat3::zeros();
-    if i == j {
-        b[(i, i)] = 1.0;
-    } else {
-        let h = std::f64::consts::FRAC_1_SQRT_2;
-        b[(i, j)] = h;
-        b[(j, i)] = h;
-    }
-    b
-}
-
-/// The orthogonal 6×6 Mandel matrix `Q(R)` of a rotation `R`:
-/// `(R A Rᵀ)_M = Q A_M` for every symmetric `A`.
-pub fn mandel_rotation(r: &Mat3) -> Matrix6<f64> {
-    let basis: [Mat3; 6] = std::array::from_fn(mandel_basis);
-    let mut q = Matrix6::zeros();
-    for k in 0..6 {
-        let rb = r * basis[k] * r.transpose();
-        for l in 0..6 {
-            q[(l, k)] = basis[l].component_mul(&rb).sum();
-        }
-    }
-    q
-}
-
 /// A Voigt stiffness rotated by `R`: `C'_M = Q C_M Qᵀ` (the stiffness of the
 /// material rotated rigidly by `R`).
 pub fn rotate_stiffness(c: &Voigt6, r: &Mat3) -> Voigt6 {
@@ -281,6 +214,7 @@ impl ElasticSummary {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::Matrix6;
     use pericell_core::cell::rotation;
 
     fn cubic(c11: f64, c12: f64, c44: f64) -> Voigt6 {

@@ -152,7 +152,7 @@ pub fn strain_map(c: &Vec3) -> Mat36 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use pericell_core::voigt::voigt_to_strain;
+    use pericell_core::tensor::voigt_to_strain;
 
     fn geom() -> BondGeometry {
         let branch = Vec3::new(0.3, -0.5, 0.8);

@@ -593,7 +593,7 @@ impl Solution<'_> {
             displacements: u,
             rotations: th,
             strain,
-            stress: pericell_core::voigt::stress_to_voigt(&stress),
+            stress: pericell_core::tensor::stress_to_voigt(&stress),
             energy,
             macro_energy,
         }

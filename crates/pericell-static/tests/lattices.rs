@@ -89,7 +89,7 @@ fn fcc_field_is_affine_without_rotation() {
     let s = solver(&p, &net, SolverKind::Direct);
     let e = [1e-4, -2e-4, 0.5e-4, 3e-4, -1e-4, 2e-4];
     let f = s.response(30e9, 6e9, e).unwrap();
-    let em = pericell_core::voigt::voigt_to_strain(&e);
+    let em = pericell_core::tensor::voigt_to_strain(&e);
     // The fixed particle does not move; every other one follows E (x − x_f).
     let fixed = f
         .displacements

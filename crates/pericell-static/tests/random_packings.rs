@@ -14,7 +14,7 @@ use pericell_core::{
     generate::CompactionParams,
     generate_packing,
     rng::{RandomStream, Stream},
-    voigt::voigt_to_strain,
+    tensor::voigt_to_strain,
     Bond, BondNetwork, Packing, PackingSpec, Vec3,
 };
 use pericell_static::{

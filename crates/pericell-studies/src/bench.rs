@@ -9,7 +9,7 @@ use pericell_core::{
     generate::CompactionParams,
     generate_packing,
     law::DamagePlasticLaw,
-    voigt::{strain_to_voigt, voigt_to_strain},
+    tensor::{strain_to_voigt, voigt_to_strain},
     BondNetwork, CoreError, Mat3, PackingSpec, Vec3,
 };
 use serde::Serialize;

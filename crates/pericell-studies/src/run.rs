@@ -11,7 +11,7 @@ use pericell_core::{
     generate::CompactionParams,
     generate_packing,
     law::{BondLaw, DamagePlasticLaw},
-    voigt::strain_to_voigt,
+    tensor::strain_to_voigt,
     BondNetwork, CoreError, Packing, PackingSpec, PeriodicCell, Vec3,
 };
 use pericell_io::{
@@ -429,7 +429,7 @@ fn simulate(
     let radii = packing.radii().to_vec();
     let (rep, stop) = loop {
         let de = ctrl.increment(t, t + dt_progress, &strain, &stress);
-        let de_m = pericell_core::voigt::voigt_to_strain(&de);
+        let de_m = pericell_core::tensor::voigt_to_strain(&de);
         let rep = engine.step(&de_m)?;
         t += dt_progress;
         strain = strain_to_voigt(&rep.strain_after);

@@ -7,7 +7,7 @@ use pericell_core::{
     dem::{elastic::affine_stiffness, DemParams, Engine},
     generate_packing,
     law::ElasticLaw,
-    voigt::{strain_to_voigt, voigt_to_strain},
+    tensor::{strain_to_voigt, voigt_to_strain},
     BondNetwork, PackingSpec, Vec3,
 };
 use pericell_static::{constants::directional_young, StaticSolver};

@@ -10,7 +10,7 @@
 use super::{engine::Engine, params::DemParams};
 use crate::{
     law::ElasticLaw,
-    voigt::{stress_to_voigt, voigt_to_strain},
+    tensor::{stress_to_voigt, voigt_to_strain},
     BondNetwork, CoreError, Mat3, Packing,
 };
 use serde::{Deserialize, Serialize};
@@ -92,7 +92,7 @@ pub fn affine_stiffness(
 ) -> [[f64; 6]; 6] {
     let v = packing.cell().volume();
     let mut d = [[0.0; 6]; 6];
-    let pairs = crate::voigt::VOIGT_PAIRS;
+    let pairs = crate::tensor::VOIGT_PAIRS;
     let x = packing.positions();
     for b in &network.bonds {
         // The branch from this packing's positions, not the network's stored

@@ -16,7 +16,7 @@ use super::{
 };
 use crate::{
     law::BondLaw,
-    voigt::{strain_to_voigt, stress_to_voigt},
+    tensor::{strain_to_voigt, stress_to_voigt},
     BondNetwork, CoreError, Mat3, Packing, Vec3,
 };
 use rayon::prelude::*;
