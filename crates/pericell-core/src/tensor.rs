@@ -184,7 +184,8 @@ mod tests {
             s
         ));
         let c: Voigt6 = std::array::from_fn(|i| std::array::from_fn(|j| (1 + i + 7 * j) as f64));
-        assert_eq!(stiffness_mandel_to_voigt(&stiffness_voigt_to_mandel(&c)), c);
+        let back = stiffness_mandel_to_voigt(&stiffness_voigt_to_mandel(&c));
+        assert!((to_matrix(&back) - to_matrix(&c)).abs().max() < 1e-12);
         let r = crate::cell::rotation(&crate::Vec3::new(1.0, 2.0, 3.0), 0.7);
         let q = mandel_rotation(&r);
         assert!((q * q.transpose() - Matrix6::identity()).abs().max() < 1e-12);
