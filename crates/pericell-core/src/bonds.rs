@@ -42,7 +42,7 @@ pub struct BondStats {
     /// Mean coordination number `2 · bonds / particles`.
     pub coordination: f64,
     /// Bond volume fraction `c = Σ A l0 / V`; it scales the analytical
-    /// stiffness (design.md §4).
+    /// stiffness, `E/E_b = c (2 + 3α)/(3 (4 + α))`.
     pub bond_volume_fraction: f64,
     /// Fabric tensor `⟨n ⊗ n⟩` over bonds (rows).
     pub fabric: [[f64; 3]; 3],

@@ -1,5 +1,5 @@
 //! Mixed stress/strain control of a periodic cell (the paper's "strain
-//! predictor", §3.2; design.md §4).
+//! predictor", §3.2).
 //!
 //! Strains and stresses are written in Mandel form (`ε_M = [ε11, ε22, ε33,
 //! √2ε23, √2ε13, √2ε12]`, same for σ) so that `σ:ε = σ_M·ε_M` and rotations of
@@ -201,8 +201,7 @@ pub struct ControlParams {
     /// Steps per secant update of the stiffness. Default 25.
     pub window: usize,
     /// Cap on a stress-controlled strain increment, as a multiple of the
-    /// largest strain-controlled increment of the same step. Default 50
-    /// (after a peak the lateral strains must follow a fast elastic unloading).
+    /// largest strain-controlled increment of the same step. Default 5.
     pub cap_ratio: f64,
 }
 

@@ -29,7 +29,7 @@ pub enum CoreError {
     /// The explicit integration blew up.
     #[error(
         "DEM run unstable at step {step}: {reason}; lower the time-step safety factor \
-         (`safety`) or the strain increment per step"
+         (`[engine] timestep_safety` of a run config) or the strain increment per step"
     )]
     Unstable { step: u64, reason: String },
     /// Relaxation did not reach the requested unbalanced-force ratio.

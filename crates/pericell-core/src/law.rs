@@ -1,4 +1,4 @@
-//! Bond constitutive laws (paper §2, Fig. 3; design.md §2).
+//! Bond constitutive laws (paper §2, Fig. 3).
 //!
 //! A law maps a bond's strains to its stresses and updates its history. The
 //! engine owns the kinematics: it passes the normal strain

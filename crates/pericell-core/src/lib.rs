@@ -1,7 +1,7 @@
 //! Core of pericell: the periodic cell, sphere packings and their generator,
 //! bond networks and their statistics.
 //!
-//! Conventions (see `shared/design.md`): SI units, tension positive, Voigt
+//! Conventions: SI units, tension positive, Voigt
 //! order `xx, yy, zz, yz, zx, xy` with engineering shears, cell matrix `H`
 //! whose columns are the edge vectors, and a bond's branch vector
 //! `x_j + H·k − x_i` with `k` the integer image shift.

@@ -90,6 +90,16 @@ pub enum IoError {
         /// Values in the row.
         got: usize,
     },
+    /// A result table (CSV) cannot be read back.
+    #[error("{}:{line}: {reason}", path.display())]
+    Table {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line (0 when unknown).
+        line: usize,
+        /// What is wrong.
+        reason: String,
+    },
     /// A plot was asked for in a format we do not write.
     #[error(
         "cannot plot to `{}`: unknown image format; name the file `.png` or `.svg`",

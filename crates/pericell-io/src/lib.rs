@@ -5,6 +5,8 @@
 //! - [`meta`]: the `<stem>.meta.json` file written beside a packing;
 //! - [`table`]: incremental CSV tables and atomic JSON files, so that an
 //!   interrupted run keeps what it computed;
+//! - [`series`]: the typed schema of a run's tables (`series.csv`, bond
+//!   midpoints), read back with the `csv` crate;
 //! - [`plot`]: line plots, histograms and grids of them as PNG or SVG, with
 //!   a bundled font so output does not depend on the machine;
 //! - [`vtk`]: VTK XML files (particles, bonds, cell box, time collections)
@@ -17,6 +19,7 @@ pub mod error;
 mod fmt;
 pub mod meta;
 pub mod plot;
+pub mod series;
 pub mod spherepack;
 pub mod table;
 pub mod vtk;
@@ -24,6 +27,9 @@ pub mod vtk;
 pub use error::{IoError, SpherePackProblem};
 pub use meta::{meta_path, now_epoch_seconds, read_meta, write_meta, PackingMeta, META_VERSION};
 pub use plot::{Figure, Histogram, LegendPosition, LinePlot, Panel, Series, SeriesStyle};
+pub use series::{
+    read_series, read_table, BondPoint, SeriesRow, SeriesWriter, BOND_POINT_COLUMNS, SERIES_COLUMNS,
+};
 pub use spherepack::{
     parse_spherepack, read_spherepack, render_spherepack, write_spherepack,
     write_spherepack_for_yade,

@@ -1,5 +1,6 @@
 //! The affine (kinematic, Voigt upper bound) stiffness of a bond network
-//! (paper §4.1, eq. 11 with the corrections of design.md §4).
+//! (paper §4.1, eq. 11; the paper's eqs. 12–13 lack G_b on the second term
+//! of eq. 12 and a factor 1/3 in eq. 13, corrected below).
 //!
 //! If every particle follows the affine field `u = E x` without rotating,
 //! bond `b` stretches by `ε_N = n·E·n` and shears by `ε_T = (I − nn)·E·n`,

@@ -1,7 +1,7 @@
 //! Inverse elastic calibration: the bond moduli `E_b`, `G_b` that give a
 //! packing the target macroscopic `E` and `ν`.
 //!
-//! 1. **Closed form** (design.md §4): `ν = (1 − α)/(4 + α)` gives
+//! 1. **Closed form** (the isotropic estimate of `crate::analytical`): `ν = (1 − α)/(4 + α)` gives
 //!    `α = (1 − 4ν)/(1 + ν)`, then `E = E_b c (2 + 3α)/(3(4 + α))` gives
 //!    `E_b`. This is the affine (upper-bound) estimate.
 //! 2. **Range.** The static `ν` decreases with `α`: it is largest for a

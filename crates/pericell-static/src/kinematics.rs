@@ -1,4 +1,5 @@
-//! Kinematics and energy of one bond (paper §3.1, eqs. 1–6; design.md §4).
+//! Kinematics and energy of one bond (paper §3.1, eqs. 1–6): a two-node element
+//! with the contact point at mid-branch.
 //!
 //! Bond `b` joins particle `i` to the image `k` of particle `j`; its branch
 //! is `l = x_j + H k − x_i`, its normal `n = l/|l|`, and its contact point is

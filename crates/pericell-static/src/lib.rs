@@ -10,7 +10,7 @@
 //!   solve give the macroscopic stiffness as a Schur complement.
 //! - [`inverse`]: bond moduli `E_b`, `G_b` from target `E`, `ν`.
 //!
-//! Conventions (design.md §1): SI units, tension positive, Voigt order
+//! Conventions: SI units, tension positive, Voigt order
 //! `xx, yy, zz, yz, zx, xy`, strain vectors with engineering shears, a 6×6
 //! stiffness maps Voigt strain to Voigt stress.
 

@@ -1,4 +1,6 @@
-//! The static linear periodic solver (paper §3.1, eqs. 1–6; design.md §4).
+//! The static linear periodic solver (paper §3.1, eqs. 1–6): particles
+//! are 6-DOF nodes, bonds two-node elements, the six macro-strains extra
+//! global DOFs.
 //!
 //! Nodes are the particles (translations `u` and rotations `θ`), elements
 //! the bonds (see [`crate::kinematics`]), and the six Voigt macro-strains `e`

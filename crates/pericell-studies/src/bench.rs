@@ -2,7 +2,7 @@
 //! cells, with the mixed controller attached (uniaxial tension, the
 //! calibration workload) and without it.
 
-use crate::run::RunError;
+use crate::error::RunError;
 use pericell_core::{
     control::{ControlParams, LoadPath, MixedControl},
     dem::{elastic::affine_stiffness, on_pool, DemParams, Engine},

@@ -1,33 +1,42 @@
-//! Simulation runs from TOML configs and the calibration studies built on
-//! them.
+//! Everything above one bonded cell: runs from TOML configs, sweeps of
+//! runs, the studies of the paper, the inverse calibration and the reports.
 //!
-//! - [`config`]: the documented run configuration (`version`, `[packing]`,
-//!   `[model]`, `[loading]`, `[engine]`, `[output]`), with defaults, units
-//!   and errors that name the key;
-//! - [`bench`]: engine throughput and memory figures;
-//! - [`run`]: one simulation from a config, outputs written as they come;
-//! - [`sweep`]: independent runs in parallel into one folder, resumable,
-//!   sharing a generated packing;
-//! - [`orientation`]: the cell-orientation study (paper §4.2, Fig. 5, 8c)
-//!   and the choice of the most brittle orientation;
-//! - [`elastic_study`]: Figs. 6–7 and the isotropy of the elastic tensor;
-//! - [`packing_study`]: Fig. 1a (φ against N over seeds) and Fig. 1b;
-//! - [`size`]: the cell and particle size study (paper Fig. 9a);
-//! - [`envelope`]: the plane-stress failure envelope (paper §5, Fig. 10);
-//! - [`calibrate`]: inverse calibration from macroscopic targets to the six
-//!   bond parameters (`pericell calibrate`);
-//! - [`reproduce`]: all of the above with the paper's setups, into one
-//!   HTML report.
+//! The crate in layers; each may use only the layers above it:
+//!
+//! ```text
+//! params, model          parameter declarations; [model] and the law families
+//! experiment             one cell run: config → engine → observers → summary
+//! sweep                  members of independent runs, resume, the executor seam
+//! studies                orientation, size, envelope, rate, elastic, packing —
+//!                        side by side, each one `Study`
+//! report                 the HTML page builder
+//! calibrate, reproduce   use studies, sweeps and the report
+//! bench                  engine throughput
+//! ```
+//!
+//! - [`params`] — model parameters shared by configs, targets and the CLI;
+//! - [`model`] — `[model]` — interaction ratio and the bond law chosen by
+//!   its tag, one file per law family;
+//! - [`experiment`] — the run configuration, one simulation and its outputs;
+//! - [`sweep`] — independent runs into one folder, resumable, on an executor;
+//! - [`studies`] — the studies and the [`studies::Study`] trait;
+//! - [`report`] — self-contained HTML pages;
+//! - [`calibrate`] — from macroscopic targets to the bond parameters;
+//! - [`reproduce`] — every study with the paper's setups, one report;
+//! - [`bench`] — engine throughput and memory figures.
+
+#![warn(missing_docs)]
 
 pub mod bench;
 pub mod calibrate;
-pub mod config;
-pub mod elastic_study;
-pub mod envelope;
-pub mod orientation;
-pub mod packing_study;
+pub mod error;
+pub mod experiment;
+pub mod model;
+pub mod params;
+pub mod report;
 pub mod reproduce;
-pub mod run;
-pub mod size;
 pub mod stats;
+pub mod studies;
 pub mod sweep;
+
+pub use error::RunError;

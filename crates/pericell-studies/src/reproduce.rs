@@ -4,7 +4,7 @@
 //!
 //! - `packing/`: the packing study (Fig. 1a, 1b);
 //! - `elastic/`: the elastic study on one packing (Figs. 6–7);
-//! - `rates/`: the tension run at several loading rates (Fig. 8a, 8b);
+//! - `rates/`: the rate study, tension at several loading rates (Fig. 8a, 8b);
 //! - `orientation-tension/`, `orientation-compression/`,
 //!   `orientation-shear/`: orientation studies (Fig. 8c, 9b, 9c, Fig. 5
 //!   crack views);
@@ -15,19 +15,19 @@
 //! relative `<img>` paths, so an interrupted run leaves a partial report) and
 //! `reproduce.json` ([`ReproReport`], the key numbers).
 
-use crate::config::{Preset, RunConfig};
-use crate::elastic_study::{run_elastic_study, ElasticReport, ElasticStudyOptions};
-use crate::envelope::{envelope_angles, run_envelope_study, EnvelopeOptions, ParameterSet};
-use crate::orientation::{
-    drive_curve, read_csv_columns, run_orientation_study, OrientationOptions, OrientationReport,
-};
-use crate::packing_study::{run_packing_study, PackingStudyOptions};
-use crate::run::{load_packing, run_simulation, RunError};
-use crate::size::{run_size_study, SizeOptions};
-use crate::sweep::SweepProgress;
-use pericell_io::{read_spherepack, write_json, write_text_atomic, LinePlot, Series};
+use crate::error::{create_dir, invalid, RunError};
+use crate::experiment::{load_packing, Preset, RunConfig};
+use crate::report::{esc, flatten, Page};
+use crate::studies::elastic::{ElasticReport, ElasticStudy, ElasticStudyOptions};
+use crate::studies::envelope::{envelope_angles, EnvelopeOptions, EnvelopeStudy, ParameterSet};
+use crate::studies::orientation::{OrientationOptions, OrientationReport, OrientationStudy};
+use crate::studies::packing::{PackingStudy, PackingStudyOptions};
+use crate::studies::rate::RateStudy;
+use crate::studies::size::{SizeOptions, SizeStudy};
+use crate::studies::{run_study, Study, StudyOutcome, StudyProgress};
+use crate::sweep::SweepOptions;
+use pericell_io::{read_spherepack, write_json, write_text_atomic};
 use serde::{Deserialize, Serialize};
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -268,13 +268,8 @@ pub fn run_reproduction(
     run_reproduction_with(base, &opts, quick, dir, progress)
 }
 
-fn invalid(reason: impl Into<String>) -> RunError {
-    RunError::InvalidStudy {
-        reason: reason.into(),
-    }
-}
-
-/// Run the reproduction with explicit options.
+/// Run the reproduction with explicit options: each study in turn, the
+/// report rewritten after each.
 pub fn run_reproduction_with(
     base: &RunConfig,
     opts: &ReproOptions,
@@ -282,215 +277,243 @@ pub fn run_reproduction_with(
     dir: &Path,
     progress: &mut (dyn FnMut(&str) + Send),
 ) -> Result<ReproReport, RunError> {
-    let t0 = Instant::now();
     if base.packing.file.is_some() {
         return Err(invalid(
             "the reproduction generates its packings: give a config whose [packing] has \
              particles/seed/radius and no `file`",
         ));
     }
-    std::fs::create_dir_all(dir).map_err(|source| pericell_io::IoError::File {
-        action: "create folder",
-        path: dir.to_path_buf(),
-        source,
-    })?;
-    let mut rep = ReproReport {
-        version: REPRODUCE_VERSION,
-        quick,
-        options: opts.clone(),
-        finished: Vec::new(),
-        numbers: KeyNumbers::default(),
-        figures: Vec::new(),
-        seconds: 0.0,
-        html: dir.join("report.html"),
-        json: dir.join("reproduce.json"),
+    create_dir(dir)?;
+    let mut r = Reproduction {
+        rep: ReproReport {
+            version: REPRODUCE_VERSION,
+            quick,
+            options: opts.clone(),
+            finished: Vec::new(),
+            numbers: KeyNumbers::default(),
+            figures: Vec::new(),
+            seconds: 0.0,
+            html: dir.join("report.html"),
+            json: dir.join("reproduce.json"),
+        },
+        base,
+        opts,
+        dir,
+        t0: Instant::now(),
+        progress,
+        sweep: SweepOptions::default(),
     };
-    let mut cell = base.clone();
-    cell.packing.particles = opts.cell_particles;
-    let mut study = cell.clone();
-    study.loading.steps_per_unit_strain = opts.study_rate;
-    let fig = |label: &str, image: &str, shows: &str, paper: &str| FigureEntry {
+    r.save()?;
+    r.packing()?;
+    r.elastic()?;
+    r.rates()?;
+    for loading in [Loading::Tension, Loading::Compression, Loading::Shear] {
+        r.orientation(loading)?;
+    }
+    r.size()?;
+    r.envelope()?;
+    (r.progress)("done");
+    Ok(r.rep)
+}
+
+/// The three orientation studies of the paper.
+#[derive(Debug, Clone, Copy)]
+enum Loading {
+    Tension,
+    Compression,
+    Shear,
+}
+
+impl Loading {
+    fn name(self) -> &'static str {
+        match self {
+            Loading::Tension => "tension",
+            Loading::Compression => "compression",
+            Loading::Shear => "shear",
+        }
+    }
+
+    fn preset(self) -> Preset {
+        match self {
+            Loading::Tension => Preset::UniaxialTension,
+            Loading::Compression => Preset::UniaxialCompression,
+            Loading::Shear => Preset::SimpleShear,
+        }
+    }
+}
+
+/// A reproduction under way.
+struct Reproduction<'a> {
+    rep: ReproReport,
+    base: &'a RunConfig,
+    opts: &'a ReproOptions,
+    dir: &'a Path,
+    t0: Instant,
+    progress: &'a mut (dyn FnMut(&str) + Send),
+    sweep: SweepOptions,
+}
+
+fn fig(label: &str, image: &str, shows: &str, paper: &str) -> FigureEntry {
+    FigureEntry {
         label: label.into(),
         image: image.into(),
         shows: shows.into(),
         paper: paper.into(),
-    };
-    let save = |rep: &mut ReproReport| -> Result<(), RunError> {
-        rep.seconds = t0.elapsed().as_secs_f64();
-        write_json(&rep.json, rep)?;
-        write_text_atomic(&rep.html, &html(base, rep))?;
+    }
+}
+
+impl Reproduction<'_> {
+    /// Rewrites `reproduce.json` and `report.html`.
+    fn save(&mut self) -> Result<(), RunError> {
+        self.rep.seconds = self.t0.elapsed().as_secs_f64();
+        write_json(&self.rep.json, &self.rep)?;
+        write_text_atomic(&self.rep.html, &html(self.base, &self.rep))?;
         Ok(())
-    };
-    save(&mut rep)?;
-
-    // Fig. 1a, 1b.
-    progress("packing study");
-    let pk = run_packing_study(
-        &PackingStudyOptions {
-            particles: opts.packing_particles.clone(),
-            seeds: opts.packing_seeds,
-            radius: base.packing.radius,
-            polydispersity: base.packing.polydispersity,
-            interaction_ratio: base.model.interaction_ratio,
-        },
-        &dir.join("packing"),
-        &mut |m: &str| progress(&format!("packing study: {m}")),
-    )?;
-    if let Some(s) = pk.stats.iter().max_by_key(|s| s.particles) {
-        rep.numbers.largest_particles = Some(s.particles);
-        rep.numbers.packing_fraction = Some(s.mean);
-        rep.numbers.packing_fraction_std = Some(s.std);
     }
-    rep.figures.push(fig(
-        "1a",
-        "packing/fig1a.png",
-        "Packing fraction φ of the generated periodic packings against N (mean and spread over seeds).",
-        "φ converges to about 0.64 (random close packing) with a spread that shrinks as N grows.",
-    ));
-    rep.figures.push(fig(
-        "1b",
-        "packing/fig1b.png",
-        "Distribution of contact/bond directions of the largest packing.",
-        "Bond directions are uniformly distributed: the packings are statistically isotropic.",
-    ));
-    rep.finished.push("packing".into());
-    save(&mut rep)?;
 
-    // Figs. 6–7.
-    progress("elastic study");
-    let packing_file = dir
-        .join("packing")
-        .join("packings")
-        .join(format!("packing-n{}-s1.txt", opts.elastic_particles));
-    let packing = if packing_file.is_file() {
-        read_spherepack(&packing_file)?
-    } else {
-        let mut c = base.clone();
-        c.packing.particles = opts.elastic_particles;
-        load_packing(&c)?
-    };
-    let el = run_elastic_study(
-        &packing,
-        &ElasticStudyOptions {
-            interaction_ratios: vec![1.2, 1.5],
-            shear_ratios: opts.elastic_shear_ratios.clone(),
-            dynamic_shear_ratios: opts.elastic_dynamic.clone(),
-            rotations: opts.elastic_rotations.clone(),
-            ..Default::default()
-        },
-        &dir.join("elastic"),
-        &mut |m: &str| progress(&format!("elastic study: {m}")),
-    )?;
-    elastic_numbers(&el, &mut rep.numbers);
-    rep.figures.push(fig(
-        "6–7",
-        "elastic/fig6-7.png",
-        "Macroscopic E/E_b and ν against the shear ratio α = G_b/E_b for I_r 1.2 and 1.5: \
-         static solver, affine estimate, closed-form isotropic estimate (and quasi-static DEM).",
-        "E/E_b grows and ν falls with α; the closed form follows the trends but overestimates the \
-         stiffness, as the affine assumption ignores particle rotations and fluctuations.",
-    ));
-    rep.finished.push("elastic".into());
-    save(&mut rep)?;
+    /// Runs `study` into `sub`, reporting its progress as `name`.
+    fn study<S: Study>(
+        &mut self,
+        name: &str,
+        study: &S,
+        sub: &str,
+    ) -> Result<StudyOutcome<S::Report>, RunError> {
+        (self.progress)(name);
+        let progress = &mut *self.progress;
+        run_study(study, &self.dir.join(sub), &self.sweep, &mut |p| match p {
+            StudyProgress::Members(m) => progress(&format!("{name}: {}/{}", m.done, m.total)),
+            StudyProgress::Step(s) => progress(&format!("{name}: {s}")),
+        })
+    }
 
-    // Fig. 8a, 8b.
-    progress("rate runs");
-    let mut curves = LinePlot::new(
-        "uniaxial tension at several loading rates",
-        "axial strain",
-        "axial stress (MPa)",
-    );
-    let mut lateral_done = false;
-    let mut lateral = LinePlot::new(
-        "stresses of the uniaxial tension run",
-        "axial strain",
-        "stress (MPa)",
-    );
-    for (i, &rate) in opts.rates.iter().enumerate() {
-        let mut c = cell.clone();
-        c.loading.preset = Preset::UniaxialTension;
-        c.loading.steps_per_unit_strain = rate;
-        let sub = dir.join("rates").join(format!("rate-{rate:e}"));
-        progress(&format!(
-            "rate runs: {}/{} ({rate:e} steps per unit strain)",
-            i + 1,
-            opts.rates.len()
-        ));
-        let s = run_simulation(&c, &sub, &mut |_| {})?;
-        rep.numbers.rate_peaks.push(RatePeak {
-            steps_per_unit_strain: rate,
-            peak_stress: s.peak_stress,
-            max_lateral_before_peak: s.max_lateral_before_peak,
-        });
-        curves.series.push(Series::line(
-            format!("{rate:e} steps/unit strain"),
-            drive_curve(&sub)?,
-        ));
-        if !lateral_done
-            && (rate == base.loading.steps_per_unit_strain || i + 1 == opts.rates.len())
-        {
-            let cols = read_csv_columns(
-                &sub.join("series.csv"),
-                &["drive_strain", "stress_xx", "stress_yy", "stress_zz"],
-            )?;
-            for (k, name) in ["σ_xx (axial)", "σ_yy", "σ_zz"].iter().enumerate() {
-                let pts = cols[0]
-                    .iter()
-                    .zip(&cols[k + 1])
-                    .map(|(e, s)| (*e, s / 1e6))
-                    .collect();
-                lateral.series.push(Series::line(*name, pts));
-            }
-            lateral.title = format!("stresses of the tension run ({rate:e} steps/unit strain)");
-            lateral_done = true;
+    /// Marks `name` finished and saves.
+    fn finished(&mut self, name: &str) -> Result<(), RunError> {
+        self.rep.finished.push(name.into());
+        self.save()
+    }
+
+    /// The cell of the loading studies at the studies' rate.
+    fn study_cell(&self) -> RunConfig {
+        let mut c = self.base.clone();
+        c.packing.particles = self.opts.cell_particles;
+        c.loading.steps_per_unit_strain = self.opts.study_rate;
+        c
+    }
+
+    /// Fig. 1a, 1b.
+    fn packing(&mut self) -> Result<(), RunError> {
+        let (b, o) = (self.base, self.opts);
+        let study = PackingStudy::new(PackingStudyOptions {
+            particles: o.packing_particles.clone(),
+            seeds: o.packing_seeds,
+            radius: b.packing.radius,
+            polydispersity: b.packing.polydispersity,
+            interaction_ratio: b.model.interaction_ratio,
+        })?;
+        let pk = self.study("packing study", &study, "packing")?.report;
+        if let Some(s) = pk.stats.iter().max_by_key(|s| s.particles) {
+            let n = &mut self.rep.numbers;
+            n.largest_particles = Some(s.particles);
+            n.packing_fraction = Some(s.mean);
+            n.packing_fraction_std = Some(s.std);
         }
+        self.rep.figures.push(fig(
+            "1a",
+            "packing/fig1a.png",
+            "Packing fraction φ of the generated periodic packings against N (mean and spread over seeds).",
+            "φ converges to about 0.64 (random close packing) with a spread that shrinks as N grows.",
+        ));
+        self.rep.figures.push(fig(
+            "1b",
+            "packing/fig1b.png",
+            "Distribution of contact/bond directions of the largest packing.",
+            "Bond directions are uniformly distributed: the packings are statistically isotropic.",
+        ));
+        self.finished("packing")
     }
-    lateral.save(dir.join("fig8a.png"))?;
-    curves.save(dir.join("fig8b.png"))?;
-    rep.figures.push(fig(
-        "8a",
-        "fig8a.png",
-        "Axial and lateral stresses of the uniaxial tension run against the axial strain.",
-        "The predictor of the periodic cell keeps the lateral stresses at (numerically) zero \
-         before and after the peak.",
-    ));
-    rep.figures.push(fig(
-        "8b",
-        "fig8b.png",
-        "Axial stress–strain curves of the tension run at the loading rates.",
-        "Slow enough loading (≥ 2e7 steps per unit strain) gives rate-independent curves; fast \
-         loading raises the peak and the post-peak stress.",
-    ));
-    rep.finished.push("rates".into());
-    save(&mut rep)?;
 
-    // Fig. 8c, 9b, 9c (+ Fig. 5 crack views).
-    let studies = [
-        (
-            "tension",
-            Preset::UniaxialTension,
-            &opts.tension_angles,
-            None,
-            None,
-        ),
-        (
-            "compression",
-            Preset::UniaxialCompression,
-            &opts.compression_angles,
-            Some(4e-3),
-            Some(0.5),
-        ),
-        (
-            "shear",
-            Preset::SimpleShear,
-            &opts.shear_angles,
-            Some(3e-3),
-            None,
-        ),
-    ];
-    for (name, preset, angles, final_strain, drop) in studies {
-        progress(&format!("orientation study ({name})"));
-        let mut c = study.clone();
+    /// Figs. 6–7, on the packing study's packing of that size if there is one.
+    fn elastic(&mut self) -> Result<(), RunError> {
+        let o = self.opts;
+        let file = self
+            .dir
+            .join("packing/packings")
+            .join(format!("packing-n{}-s1.txt", o.elastic_particles));
+        let packing = if file.is_file() {
+            read_spherepack(&file)?
+        } else {
+            let mut c = self.base.clone();
+            c.packing.particles = o.elastic_particles;
+            load_packing(&c)?
+        };
+        let options = ElasticStudyOptions {
+            interaction_ratios: vec![1.2, 1.5],
+            shear_ratios: o.elastic_shear_ratios.clone(),
+            dynamic_shear_ratios: o.elastic_dynamic.clone(),
+            rotations: o.elastic_rotations.clone(),
+            ..Default::default()
+        };
+        let study = ElasticStudy::new(packing, options)?;
+        let el = self.study("elastic study", &study, "elastic")?.report;
+        elastic_numbers(&el, &mut self.rep.numbers);
+        self.rep.figures.push(fig(
+            "6–7",
+            "elastic/fig6-7.png",
+            "Macroscopic E/E_b and ν against the shear ratio α = G_b/E_b for I_r 1.2 and 1.5: \
+             static solver, affine estimate, closed-form isotropic estimate (and quasi-static DEM).",
+            "E/E_b grows and ν falls with α; the closed form follows the trends but overestimates \
+             the stiffness, as the affine assumption ignores particle rotations and fluctuations.",
+        ));
+        self.finished("elastic")
+    }
+
+    /// Fig. 8a, 8b: the rate study on the tension cell.
+    fn rates(&mut self) -> Result<(), RunError> {
+        let mut c = self.base.clone();
+        c.packing.particles = self.opts.cell_particles;
+        c.loading.preset = Preset::UniaxialTension;
+        let study = RateStudy::new(c, self.opts.rates.clone())?;
+        let done = self.study("rate runs", &study, "rates")?;
+        self.rep.numbers.rate_peaks = done
+            .report
+            .results
+            .iter()
+            .filter_map(|r| {
+                let s = r.summary.as_ref()?;
+                Some(RatePeak {
+                    steps_per_unit_strain: r.steps_per_unit_strain,
+                    peak_stress: s.peak_stress,
+                    max_lateral_before_peak: s.max_lateral_before_peak,
+                })
+            })
+            .collect();
+        self.rep.figures.push(fig(
+            "8a",
+            "rates/fig8a.png",
+            "Axial and lateral stresses of the uniaxial tension run against the axial strain.",
+            "The predictor of the periodic cell keeps the lateral stresses at (numerically) zero \
+             before and after the peak.",
+        ));
+        self.rep.figures.push(fig(
+            "8b",
+            "rates/fig8b.png",
+            "Axial stress–strain curves of the tension run at the loading rates.",
+            "Slow enough loading (≥ 2e7 steps per unit strain) gives rate-independent curves; \
+             fast loading raises the peak and the post-peak stress.",
+        ));
+        self.finished("rates")
+    }
+
+    /// Fig. 8c, 9b, 9c (and the Fig. 5 crack views in tension).
+    fn orientation(&mut self, loading: Loading) -> Result<(), RunError> {
+        let o = self.opts;
+        let (name, preset) = (loading.name(), loading.preset());
+        let (angles, final_strain, drop) = match loading {
+            Loading::Tension => (&o.tension_angles, None, None),
+            Loading::Compression => (&o.compression_angles, Some(4e-3), Some(0.5)),
+            Loading::Shear => (&o.shear_angles, Some(3e-3), None),
+        };
+        let mut c = self.study_cell();
         c.loading.preset = preset;
         if let Some(f) = final_strain {
             c.loading.final_strain = c.loading.final_strain.max(f);
@@ -498,31 +521,36 @@ pub fn run_reproduction_with(
         if let Some(d) = drop {
             c.loading.stop_fraction = d;
         }
-        let sub_name = format!("orientation-{name}");
-        let sub = dir.join(&sub_name);
-        let or = run_orientation_study(
-            &c,
-            &OrientationOptions {
-                angles: angles.clone(),
-                drop,
-                crack_views: if name == "tension" {
-                    vec![0.0, 45.0]
-                } else {
-                    vec![]
-                },
-                ..Default::default()
-            },
-            &sub,
-            &mut |p: &SweepProgress| {
-                progress(&format!(
-                    "orientation study ({name}): {}/{}",
-                    p.done, p.total
-                ))
-            },
-        )?;
-        let brittle = brittle_of(&or);
-        let (label, shows, paper) = match preset {
-            Preset::UniaxialTension => (
+        let tension = matches!(loading, Loading::Tension);
+        let options = OrientationOptions {
+            angles: angles.clone(),
+            drop,
+            crack_views: if tension { vec![0.0, 45.0] } else { vec![] },
+            ..Default::default()
+        };
+        let sub = format!("orientation-{name}");
+        let study = OrientationStudy::new(c, options)?;
+        let done = self.study(&format!("orientation study ({name})"), &study, &sub)?;
+        let brittle = brittle_of(&done.report);
+        self.orientation_figures(loading, &sub, &done.files, brittle.as_ref());
+        let n = &mut self.rep.numbers;
+        *match loading {
+            Loading::Tension => &mut n.brittle_tension,
+            Loading::Compression => &mut n.brittle_compression,
+            Loading::Shear => &mut n.brittle_shear,
+        } = brittle;
+        self.finished(&sub)
+    }
+
+    fn orientation_figures(
+        &mut self,
+        loading: Loading,
+        sub: &str,
+        files: &[PathBuf],
+        brittle: Option<&Brittle>,
+    ) {
+        let (label, shows, paper) = match loading {
+            Loading::Tension => (
                 "8c",
                 "Dissipated energy up to the post-peak drop and peak stress against the cell \
                  orientation in uniaxial tension.",
@@ -530,167 +558,157 @@ pub fn run_reproduction_with(
                  load; the most brittle orientation (least dissipated energy) is used for \
                  calibration.",
             ),
-            Preset::UniaxialCompression => (
+            Loading::Compression => (
                 "9b",
                 "Dissipated energy and peak stress against the cell orientation in uniaxial \
                  compression.",
                 "In compression the orientation matters too; the most brittle angle is chosen \
                  the same way as in tension.",
             ),
-            _ => (
+            Loading::Shear => (
                 "9c",
                 "Dissipated energy and peak stress against the cell orientation in simple shear.",
                 "In simple shear the most brittle orientation differs from the tension one.",
             ),
         };
-        rep.figures.push(fig(
+        let angle = brittle.map_or("none reached the drop".to_string(), |b| {
+            format!("{}°", b.angle)
+        });
+        self.rep.figures.push(fig(
             label,
-            &format!("{sub_name}/measure.png"),
-            &format!(
-                "{shows} Most brittle angle here: {}.",
-                brittle
-                    .as_ref()
-                    .map_or("none reached the drop".to_string(), |b| format!(
-                        "{}°",
-                        b.angle
-                    ))
-            ),
+            &format!("{sub}/measure.png"),
+            &format!("{shows} Most brittle angle here: {angle}."),
             paper,
         ));
-        rep.figures.push(fig(
+        self.rep.figures.push(fig(
             &format!("{label} (curves)"),
-            &format!("{sub_name}/curves.png"),
+            &format!("{sub}/curves.png"),
             "Stress–strain curves of all orientations.",
             "The curves coincide before the peak and differ after it.",
         ));
-        if preset == Preset::UniaxialTension {
-            for f in &or.files {
-                let Some(file) = f.file_name().and_then(|n| n.to_str()) else {
-                    continue;
-                };
-                if file.starts_with("cracks-") && file.ends_with(".png") {
-                    rep.figures.push(fig(
-                        "5",
-                        &format!("{sub_name}/{file}"),
-                        &format!("Crack view (bonds with damage ≥ 0.5) at the end of the tension run, {file}."),
-                        "Periodic cells crack along planes compatible with the periodicity; the \
-                         crack orientation follows the cell orientation.",
-                    ));
-                }
+        if !matches!(loading, Loading::Tension) {
+            return;
+        }
+        for f in files {
+            let Some(file) = f.file_name().and_then(|n| n.to_str()) else {
+                continue;
+            };
+            if file.starts_with("cracks-") && file.ends_with(".png") {
+                self.rep.figures.push(fig(
+                    "5",
+                    &format!("{sub}/{file}"),
+                    &format!(
+                        "Crack view (bonds with damage ≥ 0.5) at the end of the tension run, {file}."
+                    ),
+                    "Periodic cells crack along planes compatible with the periodicity; the crack \
+                     orientation follows the cell orientation.",
+                ));
             }
         }
-        match preset {
-            Preset::UniaxialTension => rep.numbers.brittle_tension = brittle,
-            Preset::UniaxialCompression => rep.numbers.brittle_compression = brittle,
-            _ => rep.numbers.brittle_shear = brittle,
-        }
-        rep.finished.push(sub_name);
-        save(&mut rep)?;
     }
 
-    // Fig. 9a.
-    progress("size study");
-    let mut c = study.clone();
-    c.loading.preset = Preset::UniaxialTension;
-    let sz = run_size_study(
-        &c,
-        &SizeOptions {
-            particles: opts.size_particles.clone(),
+    /// Fig. 9a.
+    fn size(&mut self) -> Result<(), RunError> {
+        let mut c = self.study_cell();
+        c.loading.preset = Preset::UniaxialTension;
+        let options = SizeOptions {
+            particles: self.opts.size_particles.clone(),
             ..Default::default()
-        },
-        &dir.join("size"),
-        &mut |p: &SweepProgress| progress(&format!("size study: {}/{}", p.done, p.total)),
-    )?;
-    rep.numbers.size_peaks = sz
-        .results
-        .iter()
-        .filter_map(|r| r.peak_stress.map(|p| (r.member.clone(), p)))
-        .collect();
-    rep.figures.push(fig(
-        "9a",
-        "size/curves.png",
-        "Tension stress–strain curves for several cell sizes (N at fixed radius) and particle \
-         sizes (radius at fixed cell).",
-        "The pre-peak response and peak stress hardly depend on the cell size; the post-peak \
-         branch becomes more brittle for larger cells (the crack energy is spread over a \
-         larger volume).",
-    ));
-    rep.figures.push(fig(
-        "9a (energy)",
-        "size/fracture-energy.png",
-        "Fracture energy G_F and peak stress against the cell size.",
-        "G_F per crack area is about constant: the cell size acts as a crack band width.",
-    ));
-    rep.finished.push("size".into());
-    save(&mut rep)?;
+        };
+        let study = SizeStudy::new(c, options)?;
+        let sz = self.study("size study", &study, "size")?.report;
+        self.rep.numbers.size_peaks = sz
+            .results
+            .iter()
+            .filter_map(|r| {
+                r.summary
+                    .as_ref()
+                    .map(|s| (r.member.clone(), s.peak_stress))
+            })
+            .collect();
+        self.rep.figures.push(fig(
+            "9a",
+            "size/curves.png",
+            "Tension stress–strain curves for several cell sizes (N at fixed radius) and particle \
+             sizes (radius at fixed cell).",
+            "The pre-peak response and peak stress hardly depend on the cell size; the post-peak \
+             branch becomes more brittle for larger cells (the crack energy is spread over a \
+             larger volume).",
+        ));
+        self.rep.figures.push(fig(
+            "9a (energy)",
+            "size/fracture-energy.png",
+            "Fracture energy G_F and peak stress against the cell size.",
+            "G_F per crack area is about constant: the cell size acts as a crack band width.",
+        ));
+        self.finished("size")
+    }
 
-    // Fig. 10.
-    progress("envelope study");
-    let sets: Vec<ParameterSet> = opts
-        .envelope_cohesion_factors
-        .iter()
-        .map(|&f| {
-            let mut c = study.clone();
-            c.model.cohesion *= f;
-            ParameterSet {
-                name: if f == 1.0 {
-                    "base".to_string()
-                } else {
-                    format!("cohesion-x{f}")
-                },
-                config: c,
-            }
-        })
-        .collect();
-    let env = run_envelope_study(
-        &sets,
-        &EnvelopeOptions {
-            angles: envelope_angles(opts.envelope_paths)?,
-            min_final_strain: opts.envelope_min_final_strain,
+    /// Fig. 10: the base cohesion and its fractions.
+    fn envelope(&mut self) -> Result<(), RunError> {
+        let o = self.opts;
+        let cell = self.study_cell();
+        let sets: Vec<ParameterSet> = o
+            .envelope_cohesion_factors
+            .iter()
+            .map(|&f| {
+                let mut c = cell.clone();
+                let mut micro = c.model.law.micro();
+                micro.cohesion *= f;
+                c.model.law = c.model.law.with_micro(&micro);
+                ParameterSet {
+                    name: if f == 1.0 {
+                        "base".to_string()
+                    } else {
+                        format!("cohesion-x{f}")
+                    },
+                    config: c,
+                }
+            })
+            .collect();
+        let options = EnvelopeOptions {
+            angles: envelope_angles(o.envelope_paths)?,
+            min_final_strain: o.envelope_min_final_strain,
             ..Default::default()
-        },
-        &dir.join("envelope"),
-        &mut |p: &SweepProgress| progress(&format!("envelope study: {}/{}", p.done, p.total)),
-    )?;
-    rep.numbers.envelope = env
-        .sets
-        .iter()
-        .map(|s| EnvelopeNumbers {
-            name: s.name.clone(),
-            tensile_strength: s.tensile_strength,
-            compressive_strength: s.compressive_strength,
-            tension_over_compression: s.tension_over_compression,
-            biaxial_over_uniaxial: s.biaxial_over_uniaxial,
-            biaxial_over_uniaxial_lower_bound: s.biaxial_over_uniaxial_lower_bound,
-        })
-        .collect();
-    rep.figures.push(fig(
-        "10",
-        "envelope/envelope.png",
-        "Plane-stress failure envelope in the (σ_xx, σ_yy) plane (MPa), one polygon per \
-         parameter set.",
-        "The envelope has the shape of concrete's: f_t/f_c around 0.1 and a biaxial \
-         compressive strength above the uniaxial one.",
-    ));
-    rep.figures.push(fig(
-        "10 (normalized)",
-        "envelope/envelope-normalized.png",
-        "The envelopes normalized by each set's f_c.",
-        "Normalized envelopes of different parameter sets nearly coincide.",
-    ));
-    rep.finished.push("envelope".into());
-    save(&mut rep)?;
-    progress("done");
-    Ok(rep)
+        };
+        let study = EnvelopeStudy::new(sets, options)?;
+        let env = self.study("envelope study", &study, "envelope")?.report;
+        self.rep.numbers.envelope = env
+            .sets
+            .iter()
+            .map(|s| EnvelopeNumbers {
+                name: s.name.clone(),
+                tensile_strength: s.tensile_strength,
+                compressive_strength: s.compressive_strength,
+                tension_over_compression: s.tension_over_compression,
+                biaxial_over_uniaxial: s.biaxial_over_uniaxial,
+                biaxial_over_uniaxial_lower_bound: s.biaxial_over_uniaxial_lower_bound,
+            })
+            .collect();
+        self.rep.figures.push(fig(
+            "10",
+            "envelope/envelope.png",
+            "Plane-stress failure envelope in the (σ_xx, σ_yy) plane (MPa), one polygon per \
+             parameter set; paths without a peak are separate markers at the stress they reached.",
+            "The envelope has the shape of concrete's: f_t/f_c around 0.1 and a biaxial \
+             compressive strength above the uniaxial one.",
+        ));
+        self.rep.figures.push(fig(
+            "10 (normalized)",
+            "envelope/envelope-normalized.png",
+            "The envelopes normalized by each set's f_c.",
+            "Normalized envelopes of different parameter sets nearly coincide.",
+        ));
+        self.finished("envelope")
+    }
 }
-
 fn elastic_numbers(el: &ElasticReport, n: &mut KeyNumbers) {
     let at = |method: &str| {
         el.rows
             .iter()
             .filter(|r| r.method == method)
             .min_by(|a, b| {
-                let d = |r: &crate::elastic_study::ElasticRow| {
+                let d = |r: &crate::studies::elastic::ElasticRow| {
                     (r.interaction_ratio - 1.5).abs() + (r.shear_ratio - 0.2).abs()
                 };
                 d(a).total_cmp(&d(b))
@@ -714,37 +732,12 @@ fn brittle_of(or: &OrientationReport) -> Option<Brittle> {
     })
 }
 
-/// Escape text for HTML.
-pub(crate) fn esc(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
-}
-
 fn num(v: Option<f64>) -> String {
     v.map_or("—".to_string(), |v| format!("{v:.4}"))
 }
 
 fn mpa(v: Option<f64>) -> String {
     v.map_or("—".to_string(), |v| format!("{:.3} MPa", v / 1e6))
-}
-
-fn flatten(prefix: &str, v: &serde_json::Value, out: &mut Vec<(String, String)>) {
-    match v {
-        serde_json::Value::Object(m) => {
-            for (k, v) in m {
-                let key = if prefix.is_empty() {
-                    k.clone()
-                } else {
-                    format!("{prefix}.{k}")
-                };
-                flatten(&key, v, out);
-            }
-        }
-        serde_json::Value::Null => {}
-        other => out.push((prefix.to_string(), other.to_string())),
-    }
 }
 
 /// The key numbers as (quantity, value) rows.
@@ -819,59 +812,40 @@ pub fn key_rows(rep: &ReproReport) -> Vec<(String, String)> {
 }
 
 fn html(base: &RunConfig, rep: &ReproReport) -> String {
-    let mut h = String::new();
-    let _ = write!(
-        h,
-        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
-         <title>pericell: reproduction of the paper's figures</title>\n<style>\n\
-         body {{ font-family: sans-serif; max-width: 1000px; margin: 2em auto; }}\n\
-         table {{ border-collapse: collapse; }}\n\
-         td, th {{ border: 1px solid #aaa; padding: 2px 8px; text-align: left; }}\n\
-         figure {{ margin: 2em 0; }} img {{ max-width: 100%; }}\n\
-         </style>\n</head>\n<body>\n\
-         <h1>pericell: reproduction of the paper's figures</h1>\n\
-         <p>Setup: {}. Studies finished: {}. Wall time so far: {:.1} s.</p>\n",
+    let mut page = Page::new("pericell: reproduction of the paper's figures");
+    page.text(&format!(
+        "Setup: {}. Studies finished: {}. Wall time so far: {:.1} s.",
         if rep.quick { "quick" } else { "full" },
         if rep.finished.is_empty() {
             "none yet".to_string()
         } else {
-            esc(&rep.finished.join(", "))
+            rep.finished.join(", ")
         },
         rep.seconds
-    );
-    h.push_str("<h2>Key numbers</h2>\n<table>\n<tr><th>quantity</th><th>value</th></tr>\n");
-    for (k, v) in key_rows(rep) {
-        let _ = writeln!(h, "<tr><td>{}</td><td>{}</td></tr>", esc(&k), esc(&v));
-    }
-    h.push_str("</table>\n<h2>Figures</h2>\n");
+    ));
+    let pairs = |v: Vec<(String, String)>| -> Vec<Vec<String>> {
+        v.into_iter().map(|(k, v)| vec![k, v]).collect()
+    };
+    page.heading("Key numbers")
+        .table(&["quantity", "value"], &pairs(key_rows(rep)));
+    page.heading("Figures");
     for f in &rep.figures {
-        let _ = write!(
-            h,
-            "<figure>\n<img src=\"{}\" alt=\"Fig. {}\">\n<figcaption><b>Fig. {}.</b> {} \
-             <i>Paper:</i> {}</figcaption>\n</figure>\n",
-            esc(&f.image),
-            esc(&f.label),
-            esc(&f.label),
-            esc(&f.shows),
-            esc(&f.paper)
+        page.figure(
+            &f.image,
+            &format!("Fig. {}", f.label),
+            &format!(
+                "<b>Fig. {}.</b> {} <i>Paper:</i> {}",
+                esc(&f.label),
+                esc(&f.shows),
+                esc(&f.paper)
+            ),
         );
     }
-    h.push_str("<h2>Parameters (base config)</h2>\n<table>\n<tr><th>key</th><th>value</th></tr>\n");
-    let mut rows = Vec::new();
-    if let Ok(v) = serde_json::to_value(base) {
-        flatten("", &v, &mut rows);
-    }
-    for (k, v) in rows {
-        let _ = writeln!(h, "<tr><td>{}</td><td>{}</td></tr>", esc(&k), esc(&v));
-    }
-    h.push_str("</table>\n<h2>Setup of the studies</h2>\n<table>\n");
-    let mut rows = Vec::new();
-    if let Ok(v) = serde_json::to_value(&rep.options) {
-        flatten("", &v, &mut rows);
-    }
-    for (k, v) in rows {
-        let _ = writeln!(h, "<tr><td>{}</td><td>{}</td></tr>", esc(&k), esc(&v));
-    }
-    h.push_str("</table>\n</body>\n</html>\n");
-    h
+    let json =
+        |v: serde_json::Result<serde_json::Value>| v.map(|v| flatten(&v)).unwrap_or_default();
+    page.heading("Parameters (base config)")
+        .table(&["key", "value"], &pairs(json(serde_json::to_value(base))));
+    page.heading("Setup of the studies")
+        .table(&[], &pairs(json(serde_json::to_value(&rep.options))));
+    page.finish()
 }

@@ -3,8 +3,8 @@
 //! reported as limits, and resume equal to an uninterrupted run.
 
 use pericell_studies::calibrate::{run_calibration, CalibrateOptions, TargetsFile};
-use pericell_studies::config::RunConfig;
-use pericell_studies::run::RunError;
+use pericell_studies::experiment::RunConfig;
+use pericell_studies::RunError;
 use std::path::Path;
 
 fn targets(e: f64, nu: f64, ft: f64, fc: f64, gf: f64, extra: &str) -> TargetsFile {
@@ -59,8 +59,11 @@ fn round_trip_recovers_responses_and_resume_equals_an_uninterrupted_run() {
     );
     // The calibrated.toml of A is a usable run config.
     let cfg = RunConfig::load(&root.join("a").join("calibrated.toml")).unwrap();
-    assert_eq!(cfg.model.eps0, ra.summary.parameters.eps0);
-    assert_eq!(cfg.model.cohesion, ra.summary.parameters.cohesion);
+    assert_eq!(cfg.model.law.micro().eps0, ra.summary.parameters.eps0);
+    assert_eq!(
+        cfg.model.law.micro().cohesion,
+        ra.summary.parameters.cohesion
+    );
 
     // B: targets = A's responses. The start values (scaling rules) differ
     // from A's parameters, so B must find its way back.

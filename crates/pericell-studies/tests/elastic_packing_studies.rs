@@ -1,9 +1,10 @@
 //! Small end-to-end versions of the elastic and packing studies.
 
 use pericell_core::{generate_packing, PackingSpec};
-use pericell_studies::{
-    elastic_study::{run_elastic_study, ElasticStudyOptions},
-    packing_study::{run_packing_study, PackingStudyOptions},
+use pericell_studies::studies::{
+    elastic::{ElasticStudy, ElasticStudyOptions},
+    packing::{PackingStudy, PackingStudyOptions},
+    run_study,
 };
 
 fn tmp(name: &str) -> std::path::PathBuf {
@@ -27,7 +28,10 @@ fn elastic_study_agrees_across_methods_and_angles() {
         ..Default::default()
     };
     let dir = tmp("elastic");
-    let r = run_elastic_study(&packing, &opts, &dir, &mut |_| {}).unwrap();
+    let study = ElasticStudy::new(packing, opts).unwrap();
+    let r = run_study(&study, &dir, &Default::default(), &mut |_| {})
+        .unwrap()
+        .report;
     let get = |m: &str, a: f64| {
         r.rows
             .iter()
@@ -67,7 +71,10 @@ fn packing_study_writes_fig1_and_statistics() {
         ..Default::default()
     };
     let dir = tmp("packing");
-    let r = run_packing_study(&opts, &dir, &mut |_| {}).unwrap();
+    let study = PackingStudy::new(opts).unwrap();
+    let r = run_study(&study, &dir, &Default::default(), &mut |_| {})
+        .unwrap()
+        .report;
     assert_eq!(r.rows.len(), 4);
     assert_eq!(r.stats.len(), 2);
     assert!(r.stats.iter().all(|s| s.mean > 0.58 && s.std >= 0.0));

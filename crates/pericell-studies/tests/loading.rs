@@ -11,10 +11,7 @@ use pericell_core::{
     BondNetwork, PackingSpec, Vec3,
 };
 use pericell_static::{constants::directional_young, StaticSolver};
-use pericell_studies::{
-    config::RunConfig,
-    run::{run_simulation, RunSummary},
-};
+use pericell_studies::experiment::{run_simulation, RunConfig, RunSummary};
 use std::path::{Path, PathBuf};
 
 fn bundled() -> String {

@@ -1,6 +1,6 @@
 //! A tiny end-to-end reproduction: every image the report references exists.
 
-use pericell_studies::config::RunConfig;
+use pericell_studies::experiment::RunConfig;
 use pericell_studies::reproduce::{run_reproduction_with, ReproOptions};
 use std::path::Path;
 

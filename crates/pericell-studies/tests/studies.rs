@@ -2,9 +2,11 @@
 //! structural tests of the outputs, resume equality and the angle
 //! independence of the elastic response.
 
+use pericell_io::{read_table, BondPoint};
 use pericell_studies::{
-    config::RunConfig,
-    orientation::{read_csv_columns, run_orientation_study, OrientationOptions},
+    experiment::RunConfig,
+    studies::orientation::{OrientationOptions, OrientationReport, OrientationStudy},
+    studies::{run_study, StudyProgress},
     sweep::{run_sweep, MemberStatus, SweepManifest, SweepMember, SweepOptions},
 };
 use std::path::{Path, PathBuf};
@@ -28,6 +30,24 @@ fn tiny_tension() -> RunConfig {
     .unwrap()
 }
 
+/// The orientation study of `base` with `opts`, into `dir`; the progress
+/// of its sweep as `(done, total)`.
+fn orientation(
+    base: RunConfig,
+    opts: OrientationOptions,
+    dir: &Path,
+    calls: &mut Vec<(usize, usize)>,
+) -> OrientationReport {
+    let study = OrientationStudy::new(base, opts).unwrap();
+    run_study(&study, dir, &SweepOptions::default(), &mut |p| {
+        if let StudyProgress::Members(m) = p {
+            calls.push((m.done, m.total))
+        }
+    })
+    .unwrap()
+    .report
+}
+
 fn json(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
@@ -41,10 +61,7 @@ fn orientation_study_writes_its_outputs_and_picks_an_included_angle() {
     };
     let mut calls = Vec::new();
     let t0 = std::time::Instant::now();
-    let report = run_orientation_study(&tiny_tension(), &opts, &dir, &mut |p| {
-        calls.push((p.done, p.total))
-    })
-    .unwrap();
+    let report = orientation(tiny_tension(), opts, &dir, &mut calls);
     eprintln!("study: {:.1} s", t0.elapsed().as_secs_f64());
     assert_eq!(calls.first(), Some(&(0, 2)));
     assert_eq!(calls.last(), Some(&(2, 2)));
@@ -86,7 +103,7 @@ fn orientation_study_writes_its_outputs_and_picks_an_included_angle() {
         Some(c) => {
             let best = included
                 .iter()
-                .map(|r| r.dissipated_energy_density.unwrap())
+                .map(|r| r.summary.as_ref().unwrap().dissipated_energy_density)
                 .fold(f64::INFINITY, f64::min);
             assert_eq!(c.dissipated_energy_density, best);
             assert!(included.iter().any(|r| r.angle == c.angle));
@@ -96,7 +113,7 @@ fn orientation_study_writes_its_outputs_and_picks_an_included_angle() {
     }
     for r in &report.results {
         assert_eq!(r.included, r.excluded_reason.is_none());
-        assert!(r.peak_stress.unwrap() > 0.0);
+        assert!(r.summary.as_ref().unwrap().peak_stress > 0.0);
     }
     // Both members ran on the one shared packing.
     let m: SweepManifest = serde_json::from_value(json(&dir.join("sweep.json"))).unwrap();
@@ -108,14 +125,14 @@ fn orientation_study_writes_its_outputs_and_picks_an_included_angle() {
         .all(|x| x.packing_seed == Some(7) && x.status == MemberStatus::Done));
     // The end bonds table has one row per bond.
     let s = json(&dir.join("theta-0/summary.json"));
-    let cols = read_csv_columns(&dir.join("theta-0/end-bonds.csv"), &["damage"]).unwrap();
-    assert_eq!(cols[0].len() as u64, s["bonds"].as_u64().unwrap());
+    let points: Vec<BondPoint> = read_table(dir.join("theta-0/end-bonds.csv")).unwrap();
+    assert_eq!(points.len() as u64, s["bonds"].as_u64().unwrap());
     // Elastic response independent of the angle (paper §5: the pre-peak
     // branch is the same for all orientations).
     let e: Vec<f64> = report
         .results
         .iter()
-        .map(|r| r.initial_modulus.unwrap())
+        .map(|r| r.summary.as_ref().unwrap().initial_modulus)
         .collect();
     eprintln!("initial moduli {e:?}");
     let spread = (e[0] - e[1]).abs() / e[0];
@@ -146,7 +163,7 @@ fn resumed_sweep_equals_the_uninterrupted_one() {
     let t0 = std::time::Instant::now();
     let first = run_sweep(&members, &dir, &opts, &mut |_| {}).unwrap();
     eprintln!("sweep: {:.1} s", t0.elapsed().as_secs_f64());
-    assert!(first.manifest.parallel_members);
+    assert_eq!(first.manifest.executor, "local");
     std::fs::remove_dir_all(dir.join("m30")).unwrap();
     let second = run_sweep(&members, &dir, &opts, &mut |_| {}).unwrap();
     let status: Vec<_> = second.members.iter().map(|m| m.status).collect();
@@ -161,7 +178,9 @@ fn resumed_sweep_equals_the_uninterrupted_one() {
     }
     // A finished member rerun with another config is refused.
     let mut changed = members.clone();
-    changed[0].config.model.eps0 *= 2.0;
+    let mut micro = changed[0].config.model.law.micro();
+    micro.eps0 *= 2.0;
+    changed[0].config.model.law = changed[0].config.model.law.with_micro(&micro);
     let err = run_sweep(&changed, &dir, &opts, &mut |_| {}).unwrap_err();
     assert!(err.to_string().contains("different config"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
@@ -196,13 +215,14 @@ fn an_angle_that_never_reaches_the_drop_is_excluded() {
         crack_views: vec![],
         ..OrientationOptions::default()
     };
-    let report = run_orientation_study(&base, &opts, &dir, &mut |_| {}).unwrap();
+    let report = orientation(base, opts, &dir, &mut Vec::new());
     assert!(report.chosen.is_none());
     assert_eq!(report.excluded, [15.0]);
     let reason = report.results[0].excluded_reason.as_deref().unwrap();
     assert!(reason.contains("final_strain"), "{reason}");
     // A single member runs alone, with all threads for its inner loops.
     let m: SweepManifest = serde_json::from_value(json(&dir.join("sweep.json"))).unwrap();
-    assert!(!m.parallel_members);
+    assert_eq!(m.members.len(), 1);
+    assert!(!pericell_studies::sweep::Local::default().runs_in_parallel(1));
     let _ = std::fs::remove_dir_all(&dir);
 }

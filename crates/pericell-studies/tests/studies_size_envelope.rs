@@ -3,11 +3,12 @@
 //! outputs, the closure and σ_xx ↔ σ_yy symmetry of the envelope, and the
 //! size independence of the elastic branch.
 
+use pericell_io::read_table;
 use pericell_studies::{
-    config::RunConfig,
-    envelope::{envelope_polygon, run_envelope_study, EnvelopeOptions, ParameterSet},
-    orientation::read_csv_columns,
-    size::{run_size_study, SizeGroup, SizeOptions},
+    experiment::RunConfig,
+    studies::envelope::{envelope_polygon, EnvelopeOptions, EnvelopeStudy, ParameterSet},
+    studies::size::{SizeGroup, SizeOptions, SizeStudy},
+    studies::{run_study, Study},
 };
 use std::path::{Path, PathBuf};
 
@@ -18,6 +19,23 @@ fn tmp(name: &str) -> PathBuf {
     ));
     let _ = std::fs::remove_dir_all(&d);
     d
+}
+
+fn run<S: Study>(study: &S, dir: &Path) -> S::Report {
+    run_study(study, dir, &Default::default(), &mut |_| {})
+        .unwrap()
+        .report
+}
+
+/// Two columns of a table written by a study.
+fn columns(path: &Path, a: &str, b: &str) -> (Vec<f64>, Vec<f64>) {
+    let rows: Vec<std::collections::HashMap<String, String>> = read_table(path).unwrap();
+    let col = |k: &str| {
+        rows.iter()
+            .map(|r| r[k].parse().unwrap_or(f64::NAN))
+            .collect()
+    };
+    (col(a), col(b))
 }
 
 fn json(path: &Path) -> serde_json::Value {
@@ -57,7 +75,8 @@ fn envelope_is_closed_symmetric_and_written() {
         ..EnvelopeOptions::default()
     };
     let t0 = std::time::Instant::now();
-    let report = run_envelope_study(&sets, &opts, &dir, &mut |_| {}).unwrap();
+    let study = EnvelopeStudy::new(sets, opts).unwrap();
+    let report = run(&study, &dir);
     eprintln!("envelope: {:.1} s", t0.elapsed().as_secs_f64());
     for f in [
         "envelope.csv",
@@ -74,8 +93,8 @@ fn envelope_is_closed_symmetric_and_written() {
     assert!(!dir.join("packing-1.txt").exists());
     let j = json(&dir.join("envelope.json"));
     assert_eq!(j["sets"].as_array().unwrap().len(), 2);
-    let cols = read_csv_columns(&dir.join("envelope.csv"), &["angle", "peak_stress"]).unwrap();
-    assert_eq!(cols[0].len(), 16);
+    let (angles, _) = columns(&dir.join("envelope.csv"), "angle", "peak_stress");
+    assert_eq!(angles.len(), 16);
 
     for s in &report.sets {
         assert_eq!(s.paths.len(), 8);
@@ -114,7 +133,7 @@ fn envelope_is_closed_symmetric_and_written() {
         for p in &s.paths {
             let (sx, sy) = (p.stress_xx.unwrap(), p.stress_yy.unwrap());
             let (sn, cs) = p.angle.to_radians().sin_cos();
-            let tau = p.peak_stress.unwrap();
+            let tau = p.peak_stress().unwrap();
             assert!(
                 (sx - tau * cs).abs() < 0.1 * tau && (sy - tau * sn).abs() < 0.1 * tau,
                 "{} θ = {}: σ = ({sx}, {sy}), τ = {tau}",
@@ -153,8 +172,17 @@ fn envelope_is_closed_symmetric_and_written() {
     assert!(fc[1] < fc[0], "f_c {fc:?}");
     let svg = std::fs::read_to_string(dir.join("envelope.svg")).unwrap();
     assert!(svg.contains("base") && svg.contains("weak"));
-    let again = run_envelope_study(&sets, &opts, &dir, &mut |_| {}).unwrap();
-    assert_eq!(again.sets, report.sets, "resume reads the same results");
+    let mut again = run(&study, &dir);
+    // Resumed members keep their summaries, wall time included.
+    assert_eq!(again.sets.len(), report.sets.len());
+    for (a, b) in again.sets.iter_mut().zip(&report.sets) {
+        assert_eq!(a.paths.len(), b.paths.len());
+        assert_eq!(a.compressive_strength, b.compressive_strength);
+        for (p, q) in a.paths.iter_mut().zip(&b.paths) {
+            assert_eq!(p.summary, q.summary, "resume reads the same results");
+        }
+        assert_eq!(a, b);
+    }
 }
 
 #[test]
@@ -165,7 +193,7 @@ fn size_study_writes_its_outputs_and_the_elastic_branch_is_size_independent() {
         ..SizeOptions::default()
     };
     let t0 = std::time::Instant::now();
-    let report = run_size_study(&tiny(200, ""), &opts, &dir, &mut |_| {}).unwrap();
+    let report = run(&SizeStudy::new(tiny(200, ""), opts).unwrap(), &dir);
     eprintln!("size: {:.1} s", t0.elapsed().as_secs_f64());
     for f in [
         "size.csv",
@@ -189,8 +217,8 @@ fn size_study_writes_its_outputs_and_the_elastic_branch_is_size_independent() {
     assert!(rel(c.cell_edge.unwrap(), a.cell_edge.unwrap()) < 0.02);
     assert!(rel(c.cell_over_radius.unwrap(), b.cell_over_radius.unwrap()) < 0.02);
     assert!(b.cell_edge.unwrap() > a.cell_edge.unwrap());
-    let cols = read_csv_columns(&dir.join("size.csv"), &["particles", "fracture_energy"]).unwrap();
-    assert_eq!(cols[0], vec![200.0, 400.0, 400.0]);
+    let (particles, _) = columns(&dir.join("size.csv"), "particles", "fracture_energy");
+    assert_eq!(particles, vec![200.0, 400.0, 400.0]);
     for r in &report.results {
         assert!(
             r.excluded_reason.is_none(),

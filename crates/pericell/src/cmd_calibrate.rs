@@ -3,9 +3,7 @@
 //! `DIR/calibration.json`.
 
 use crate::progress;
-use pericell_studies::calibrate::{
-    report::achieved_rows, run_calibration, CalibrateOptions, TargetsFile,
-};
+use pericell_studies::calibrate::{achieved_rows, run_calibration, CalibrateOptions, TargetsFile};
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]

@@ -5,14 +5,16 @@
 use anyhow::Context;
 use pericell_core::{
     dem::elastic::{dynamic_stiffness, StiffnessParams},
-    BondNetwork,
+    BondNetwork, Packing,
 };
-use pericell_io::{read_spherepack, Figure, LinePlot, Panel, Series, SeriesStyle, TableWriter};
+use pericell_io::read_spherepack;
 use pericell_static::{
     affine_stiffness, calibrate, constants::anisotropy, constants::nearest_isotropic,
     isotropic_estimate, CalibrationOptions, IsotropicConstants, SolverKind, SolverOptions,
     StaticSolver, Voigt6,
 };
+use pericell_studies::params::INTERACTION_RATIO;
+use pericell_studies::studies::elastic::{sweep_figure, write_rows, ElasticRow};
 use serde::Serialize;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -138,6 +140,11 @@ pub fn run(args: ElasticArgs) -> anyhow::Result<()> {
         "--young-bond must be positive (Pa), got {}",
         args.young_bond
     );
+    for &ir in &args.interaction_ratio {
+        INTERACTION_RATIO
+            .check(ir)
+            .map_err(|r| anyhow::anyhow!("--interaction-ratio {ir}: {r}"))?;
+    }
     for &a in &args.shear_ratio {
         anyhow::ensure!(
             a.is_finite() && a >= 0.0,
@@ -147,90 +154,99 @@ pub fn run(args: ElasticArgs) -> anyhow::Result<()> {
     if let (Some(e), Some(nu)) = (args.target_e, args.target_nu) {
         return run_inverse(&args, &packing, e, nu);
     }
-    let want = |m: Method| {
-        args.method.contains(&m) || (m != Method::Dynamic && args.method.contains(&Method::All))
-    };
-    let e_b = args.young_bond;
     let mut rows = Vec::new();
     for &ir in &args.interaction_ratio {
-        let net = BondNetwork::build(&packing, ir)?;
-        let c = net.bond_volume_fraction(packing.cell().volume());
-        let solver = if want(Method::Static) {
-            Some(
-                StaticSolver::with_options(&packing, &net, options(args.solver))
-                    .with_context(|| format!("static solver at I_r = {ir}"))?,
-            )
-        } else {
-            None
-        };
-        for &alpha in &args.shear_ratio {
-            let t = Instant::now();
-            let g_b = alpha * e_b;
-            let static_ = match &solver {
-                Some(s) => Some(Estimate::of(s.stiffness(e_b, g_b)?.voigt, e_b)),
-                None => None,
-            };
-            let removed = match &solver {
-                Some(s) if alpha > 0.0 => s.removed_particles().len(),
-                Some(s) => s.removed_particles_central()?.len(),
-                None => 0,
-            };
-            let affine = if want(Method::Affine) {
-                Some(Estimate::of(
-                    affine_stiffness(&packing, &net, e_b, g_b)?,
-                    e_b,
-                ))
-            } else {
-                None
-            };
-            let isotropic = if want(Method::Isotropic) {
-                let est = isotropic_estimate(c, e_b, g_b)?;
-                let iso = IsotropicConstants::from_young_poisson(est.young, est.poisson);
-                Some(Estimate {
-                    stiffness: iso.stiffness(),
-                    e: est.young,
-                    nu: est.poisson,
-                    e_over_eb: est.young / e_b,
-                    anisotropy: 0.0,
-                })
-            } else {
-                None
-            };
-            let dynamic = if want(Method::Dynamic) {
-                let c = dynamic_stiffness(&packing, &net, e_b, g_b, &StiffnessParams::default())
-                    .with_context(|| format!("dynamic stiffness at I_r = {ir}, α = {alpha}"))?;
-                Some(Estimate::of(c, e_b))
-            } else {
-                None
-            };
-            rows.push(Row {
-                interaction_ratio: ir,
-                shear_ratio: alpha,
-                young_bond: e_b,
-                bonds: net.bonds.len(),
-                particles: packing.len(),
-                removed_particles: removed,
-                static_,
-                affine,
-                isotropic,
-                dynamic,
-                seconds: t.elapsed().as_secs_f64(),
-            });
-        }
+        rows.extend(rows_at(&args, &packing, ir)?);
     }
     if let Some(plot) = &args.plot {
         write_table_and_plot(&rows, plot)?;
     }
-    let single = rows.len() == 1;
     if args.json {
-        let text = if single {
+        let text = if rows.len() == 1 {
             serde_json::to_string_pretty(&rows[0])?
         } else {
             serde_json::to_string_pretty(&serde_json::json!({ "rows": rows }))?
         };
         println!("{text}");
-        return Ok(());
+    } else {
+        print_rows(&rows);
     }
+    Ok(())
+}
+
+/// Every α at the interaction ratio `ir`, by the methods asked for.
+fn rows_at(args: &ElasticArgs, packing: &Packing, ir: f64) -> anyhow::Result<Vec<Row>> {
+    let want = |m: Method| {
+        args.method.contains(&m) || (m != Method::Dynamic && args.method.contains(&Method::All))
+    };
+    let e_b = args.young_bond;
+    let net = BondNetwork::build(packing, ir)?;
+    let c = net.bond_volume_fraction(packing.cell().volume());
+    let solver = if want(Method::Static) {
+        Some(
+            StaticSolver::with_options(packing, &net, options(args.solver))
+                .with_context(|| format!("static solver at I_r = {ir}"))?,
+        )
+    } else {
+        None
+    };
+    let mut rows = Vec::new();
+    for &alpha in &args.shear_ratio {
+        let t = Instant::now();
+        let g_b = alpha * e_b;
+        let static_ = match &solver {
+            Some(s) => Some(Estimate::of(s.stiffness(e_b, g_b)?.voigt, e_b)),
+            None => None,
+        };
+        let removed = match &solver {
+            Some(s) if alpha > 0.0 => s.removed_particles().len(),
+            Some(s) => s.removed_particles_central()?.len(),
+            None => 0,
+        };
+        let affine = if want(Method::Affine) {
+            let a = affine_stiffness(packing, &net, e_b, g_b)?;
+            Some(Estimate::of(a, e_b))
+        } else {
+            None
+        };
+        let isotropic = if want(Method::Isotropic) {
+            let est = isotropic_estimate(c, e_b, g_b)?;
+            let iso = IsotropicConstants::from_young_poisson(est.young, est.poisson);
+            Some(Estimate {
+                stiffness: iso.stiffness(),
+                e: est.young,
+                nu: est.poisson,
+                e_over_eb: est.young / e_b,
+                anisotropy: 0.0,
+            })
+        } else {
+            None
+        };
+        let dynamic = if want(Method::Dynamic) {
+            let c = dynamic_stiffness(packing, &net, e_b, g_b, &StiffnessParams::default())
+                .with_context(|| format!("dynamic stiffness at I_r = {ir}, α = {alpha}"))?;
+            Some(Estimate::of(c, e_b))
+        } else {
+            None
+        };
+        rows.push(Row {
+            interaction_ratio: ir,
+            shear_ratio: alpha,
+            young_bond: e_b,
+            bonds: net.bonds.len(),
+            particles: packing.len(),
+            removed_particles: removed,
+            static_,
+            affine,
+            isotropic,
+            dynamic,
+            seconds: t.elapsed().as_secs_f64(),
+        });
+    }
+    Ok(rows)
+}
+
+fn print_rows(rows: &[Row]) {
     println!(
         "{:>6} {:>6} {:>10} | {:>9} {:>7} {:>7} | {:>9} {:>7} | {:>9} {:>7} | {:>9} {:>7}",
         "I_r",
@@ -246,12 +262,13 @@ pub fn run(args: ElasticArgs) -> anyhow::Result<()> {
         "E/Eb dyn",
         "ν dyn"
     );
-    let f = |e: &Option<Estimate>| e.as_ref().map(|e| (e.e_over_eb, e.nu, e.anisotropy));
-    for r in &rows {
-        let s = f(&r.static_).unwrap_or((f64::NAN, f64::NAN, f64::NAN));
-        let a = f(&r.affine).unwrap_or((f64::NAN, f64::NAN, f64::NAN));
-        let i = f(&r.isotropic).unwrap_or((f64::NAN, f64::NAN, f64::NAN));
-        let d = f(&r.dynamic).unwrap_or((f64::NAN, f64::NAN, f64::NAN));
+    let f = |e: &Option<Estimate>| {
+        e.as_ref().map_or((f64::NAN, f64::NAN, f64::NAN), |e| {
+            (e.e_over_eb, e.nu, e.anisotropy)
+        })
+    };
+    for r in rows {
+        let (s, a, i, d) = (f(&r.static_), f(&r.affine), f(&r.isotropic), f(&r.dynamic));
         println!(
             "{:>6} {:>6} {:>10} | {:>9.4} {:>7.4} {:>7.4} | {:>9.4} {:>7.4} | {:>9.4} {:>7.4} | {:>9.4} {:>7.4}",
             r.interaction_ratio, r.shear_ratio, r.bonds, s.0, s.1, s.2, a.0, a.1, i.0, i.1, d.0, d.1
@@ -263,73 +280,39 @@ pub fn run(args: ElasticArgs) -> anyhow::Result<()> {
             );
         }
     }
-    Ok(())
 }
 
-/// Selects one method's estimate from a row.
-type Pick = fn(&Row) -> &Option<Estimate>;
-
-fn write_table_and_plot(rows: &[Row], plot: &std::path::Path) -> anyhow::Result<()> {
-    let csv = plot.with_extension("csv");
-    let mut t = TableWriter::create(
-        &csv,
-        &[
-            "interaction_ratio",
-            "shear_ratio",
-            "method",
-            "E_over_Eb",
-            "nu",
-            "anisotropy",
-        ],
-    )?;
-    let mut e_plot = LinePlot::new("E/E_b against G_b/E_b (Fig. 6)", "G_b/E_b", "E/E_b");
-    let mut nu_plot = LinePlot::new("ν against G_b/E_b (Fig. 7)", "G_b/E_b", "ν");
-    let mut irs: Vec<f64> = rows.iter().map(|r| r.interaction_ratio).collect();
-    irs.dedup();
-    for ir in irs {
-        let of = |pick: Pick| -> Vec<(f64, f64, f64)> {
-            rows.iter()
-                .filter(|r| r.interaction_ratio == ir)
-                .filter_map(|r| pick(r).as_ref().map(|e| (r.shear_ratio, e.e_over_eb, e.nu)))
-                .collect()
-        };
-        let methods: [(&str, Pick, SeriesStyle); 4] = [
-            ("static", |r| &r.static_, SeriesStyle::LineAndPoints),
-            ("affine", |r| &r.affine, SeriesStyle::Points),
-            ("isotropic", |r| &r.isotropic, SeriesStyle::Dashed),
-            ("dynamic", |r| &r.dynamic, SeriesStyle::Points),
+/// The rows of the elastic study's table: one per I_r, α and method.
+fn study_rows(rows: &[Row]) -> Vec<ElasticRow> {
+    let mut out = Vec::new();
+    for r in rows {
+        let methods = [
+            ("static", &r.static_),
+            ("affine", &r.affine),
+            ("isotropic", &r.isotropic),
+            ("dynamic", &r.dynamic),
         ];
-        for (name, pick, style) in methods {
-            let pts = of(pick);
-            if pts.is_empty() {
-                continue;
+        for (method, e) in methods {
+            if let Some(e) = e {
+                out.push(ElasticRow {
+                    interaction_ratio: r.interaction_ratio,
+                    shear_ratio: r.shear_ratio,
+                    method: method.into(),
+                    e_over_eb: e.e_over_eb,
+                    nu: e.nu,
+                    anisotropy: e.anisotropy,
+                });
             }
-            for p in &pts {
-                t.write_record(&[
-                    ir.to_string(),
-                    p.0.to_string(),
-                    name.to_string(),
-                    p.1.to_string(),
-                    p.2.to_string(),
-                    String::new(),
-                ])?;
-            }
-            let label = format!("{name}, I_r = {ir}");
-            e_plot = e_plot.with_series(Series::new(
-                label.clone(),
-                pts.iter().map(|p| (p.0, p.1)).collect(),
-                style,
-            ));
-            nu_plot = nu_plot.with_series(Series::new(
-                label,
-                pts.iter().map(|p| (p.0, p.2)).collect(),
-                style,
-            ));
         }
     }
-    let mut fig = Figure::grid(1, 2, vec![Panel::from(e_plot), Panel::from(nu_plot)]);
-    fig.size = (1500, 600);
-    fig.save(plot)?;
+    out
+}
+
+/// Figs. 6–7 and their table, as the elastic study draws them.
+fn write_table_and_plot(rows: &[Row], plot: &std::path::Path) -> anyhow::Result<()> {
+    let rows = study_rows(rows);
+    write_rows(&rows, &plot.with_extension("csv"))?;
+    sweep_figure(&rows).save(plot)?;
     Ok(())
 }
 
@@ -350,12 +333,7 @@ struct InverseOut {
     seconds: f64,
 }
 
-fn run_inverse(
-    args: &ElasticArgs,
-    packing: &pericell_core::Packing,
-    e: f64,
-    nu: f64,
-) -> anyhow::Result<()> {
+fn run_inverse(args: &ElasticArgs, packing: &Packing, e: f64, nu: f64) -> anyhow::Result<()> {
     anyhow::ensure!(
         args.interaction_ratio.len() == 1,
         "the inverse takes one --interaction-ratio"

@@ -65,7 +65,7 @@ pub fn run(args: InspectArgs) -> anyhow::Result<()> {
         direction_density: density.clone(),
     };
     if let Some(plot) = &args.plot {
-        let fig = pericell_studies::packing_study::direction_figure(&density, "");
+        let fig = pericell_studies::studies::packing::direction_figure(&density, "");
         fig.save(plot)?;
     }
     if args.json {

@@ -3,7 +3,7 @@
 
 use crate::progress;
 use pericell_studies::{
-    config::RunConfig,
+    experiment::RunConfig,
     reproduce::{key_rows, run_reproduction},
 };
 use std::path::{Path, PathBuf};

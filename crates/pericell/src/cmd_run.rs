@@ -2,7 +2,7 @@
 //! config (paper §3.2, §4.2).
 
 use crate::progress;
-use pericell_studies::{config::RunConfig, run::run_simulation};
+use pericell_studies::experiment::{run_simulation, RunConfig};
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
@@ -37,8 +37,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     }
     let opt = |v: Option<f64>| v.map_or("—".to_string(), |v| format!("{v:.4e}"));
     println!(
-        "path            {:?} at {}°",
-        summary.preset, summary.orientation
+        "path            {} at {}°",
+        summary.preset.name(),
+        summary.orientation
     );
     println!(
         "cell            {} particles, {} bonds",
@@ -68,8 +69,11 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         summary.max_lateral_before_peak, summary.max_lateral_after_peak
     );
     println!(
-        "steps           {} (dt {:.3e} s), stopped: {:?}, {:.1} s",
-        summary.steps, summary.dt, summary.stop, summary.seconds
+        "steps           {} (dt {:.3e} s), stopped: {}, {:.1} s",
+        summary.steps,
+        summary.dt,
+        summary.stop.name(),
+        summary.seconds
     );
     println!("output          {}", args.out.display());
     Ok(())

@@ -11,7 +11,6 @@ mod cmd_pack;
 mod cmd_reproduce;
 mod cmd_run;
 mod cmd_study;
-mod cmd_study_elastic;
 mod progress;
 
 use clap::{Parser, Subcommand};
@@ -41,8 +40,8 @@ enum Command {
     Run(cmd_run::RunArgs),
     /// Throughput and memory of the DEM engine on generated cells.
     Bench(cmd_bench::BenchArgs),
-    /// Calibration studies: sweeps of runs (orientation, ...).
-    Study(cmd_study::StudyArgs),
+    /// The studies of the paper: orientation, size, envelope, rate, elastic, packing.
+    Study(cmd_study::StudyCmd),
     /// Run the paper's studies and write DIR/report.html with every figure.
     Reproduce(cmd_reproduce::ReproduceArgs),
 }

@@ -1,5 +1,5 @@
 //! Elastic stiffness by quasi-static DEM (paper §3.2 route) and the affine
-//! bound from the bond list (design.md §4).
+//! bound from the bond list, `D = (1/V) Σ A l (E_b N⊗N + G_b TᵀT)`.
 //!
 //! For each Voigt column `c`, from the undeformed state, a strain of
 //! magnitude `ε` in component `c` (engineering shear for `c ≥ 3`) is

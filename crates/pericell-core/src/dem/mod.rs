@@ -1,5 +1,5 @@
 //! Quasi-static explicit DEM engine for bonded sphere models in a periodic
-//! cell (paper §3.2, design.md §3–4).
+//! cell (paper §3.2).
 //!
 //! One step `n → n+1` (leapfrog; velocities live at half steps):
 //! 1. **kinematics** (parallel over bonds): branch `l = H_n (s_j + k − s_i)`,

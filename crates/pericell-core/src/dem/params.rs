@@ -53,11 +53,11 @@ impl DemParams {
         if !(0.0..1.0).contains(&self.damping) {
             return bad("damping", self.damping, "λ must be in [0, 1)");
         }
-        if !(self.safety.is_finite() && self.safety > 0.0) {
+        if !(self.safety > 0.0 && self.safety <= 1.0) {
             return bad(
                 "safety",
                 self.safety,
-                "the time-step safety factor must be positive (≤ 1 for stability)",
+                "the time-step safety factor must be in (0, 1] (above 1 the step is unstable)",
             );
         }
         if !(self.instability_factor.is_finite() && self.instability_factor > 1.0) {

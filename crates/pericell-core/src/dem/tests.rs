@@ -303,18 +303,20 @@ fn restart_from_json_continues_bitwise() {
 #[test]
 fn absurd_time_step_is_reported_not_nan() {
     let (p, net) = random_model();
-    let params = DemParams {
-        safety: 20.0,
-        ..Default::default()
-    };
-    let mut eng = Engine::new(p, net, damage_law(), params).unwrap();
+    let mut eng = Engine::new(p, net, damage_law(), DemParams::default()).unwrap();
+    eng.set_dt(40.0 * eng.dt()).unwrap();
     let inc = Mat3::from_diagonal(&Vec3::new(1e-7, 0.0, 0.0));
     let err = (0..500)
         .map(|_| eng.step(&inc))
         .find_map(|r| r.err())
         .expect("must detect the instability");
     assert!(matches!(err, crate::CoreError::Unstable { .. }), "{err}");
-    assert!(err.to_string().contains("safety"), "{err}");
+    assert!(err.to_string().contains("timestep_safety"), "{err}");
+    let refused = DemParams {
+        safety: 20.0,
+        ..Default::default()
+    };
+    assert!(Engine::new(p, net, damage_law(), refused).is_err());
 }
 
 #[test]

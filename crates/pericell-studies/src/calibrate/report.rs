@@ -1,282 +1,57 @@
-//! The calibration's outputs: the summary (targets against achieved values
-//! with their scatter over the seeds), `calibrated.toml`, the figures and
-//! `report.html`.
+//! The calibration's outputs besides its summary: `calibrated.toml`, the
+//! figures and `report.html`.
 
-use super::{
-    Achieved, CalibrationSummary, CellKind, CellResult, EvaluationRecord, Limit, MicroParameters,
-    Orientations, Quantity, StageSummary, TargetValue, TargetsFile, CALIBRATION_VERSION,
+use super::summary::{fmt_value, CalibrationSummary};
+use super::{CellKind, CellResult, EvaluationRecord, TargetsFile};
+use crate::error::RunError;
+use crate::experiment::{
+    EngineConfig, LoadingConfig, OutputConfig, PackingConfig, Preset, RunConfig, CONFIG_VERSION,
 };
-use crate::envelope::{envelope_polygon, EnvelopeReport};
-use crate::orientation::drive_curve;
-use crate::reproduce::esc;
-use crate::run::RunError;
-use crate::stats::mean_std;
+use crate::report::{esc, Page};
+use crate::studies::envelope::{envelope_polygon, lower_bounds, EnvelopeReport};
+use crate::sweep::drive_curve;
 use pericell_io::{write_text_atomic, Figure, LinePlot, Panel, Series, SeriesStyle};
-use std::collections::BTreeMap;
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-fn achieved(per_seed: Vec<Option<f64>>, target: f64, tol: f64, absolute: bool) -> Achieved {
-    let vals: Vec<f64> = per_seed.iter().flatten().copied().collect();
-    let (mean, std) = if vals.is_empty() {
-        (None, None)
-    } else {
-        let (m, s) = mean_std(&vals);
-        (Some(m), Some(s))
-    };
-    let error = mean.map(|m| {
-        if absolute {
-            m - target
-        } else {
-            (m - target) / target
-        }
-    });
-    Achieved {
-        calibration_packing: per_seed.first().copied().flatten(),
-        mean,
-        std,
-        per_seed,
-        error,
-        within_tolerance: error.is_some_and(|e| e.abs() <= tol),
-        lower_bound: false,
+/// The run config of `calibrated.toml`: a generated cell like the
+/// calibration's, uniaxial tension at the chosen orientation, with the
+/// calibrated `[model]`.
+pub fn calibrated_config(t: &TargetsFile, s: &CalibrationSummary) -> RunConfig {
+    let mut model = t.model.model.clone();
+    model.law = model.law.with_micro(&s.parameters);
+    RunConfig {
+        version: CONFIG_VERSION,
+        packing: PackingConfig {
+            file: None,
+            particles: s.particles,
+            seed: t.model.seeds[0],
+            radius: t.model.radius,
+            polydispersity: t.model.polydispersity,
+        },
+        model,
+        loading: LoadingConfig {
+            preset: Preset::UniaxialTension,
+            orientation: s.orientation.tension,
+            final_strain: 60.0 * t.targets.tensile_strength.value / t.targets.young.value,
+            steps_per_unit_strain: t.calibration.steps_per_unit_strain,
+            stop_fraction: 0.2,
+            ..LoadingConfig::default()
+        },
+        engine: EngineConfig::default(),
+        output: OutputConfig::default(),
     }
 }
 
-/// Build the summary from the final cells of every seed.
-#[allow(clippy::too_many_arguments)]
-pub(super) fn summarize(
-    t: &TargetsFile,
-    p: &MicroParameters,
-    statics: &[(f64, f64)],
-    final_cells: &[CellResult],
-    infeasible: &[Quantity],
-    limits: Vec<Limit>,
-    orientation: Orientations,
-    stages: Vec<StageSummary>,
-    evaluations: usize,
-    cell_runs: usize,
-    cell_size: f64,
-    seconds: f64,
-) -> CalibrationSummary {
-    let seeds = &t.model.seeds;
-    let cell = |k: CellKind, s: u64| final_cells.iter().find(|c| c.kind == k && c.seed == s);
-    let per = |f: &dyn Fn(u64) -> Option<f64>| seeds.iter().map(|s| f(*s)).collect::<Vec<_>>();
-    let mut targets = BTreeMap::new();
-    let mut ach = BTreeMap::new();
-    let mut put = |key: &str, tg: (f64, f64, f64), feasible: bool, a: Achieved| {
-        targets.insert(
-            key.to_string(),
-            TargetValue {
-                value: tg.0,
-                tolerance: tg.1,
-                weight: tg.2,
-                feasible,
-            },
-        );
-        ach.insert(key.to_string(), a);
-    };
-    let tg = &t.targets;
-    let tri = |g: &super::targets::Target| (g.value, g.tolerance, g.weight);
-    let nu_feasible = !limits.iter().any(|l| l.quantity == "poisson");
-    put(
-        "young",
-        tri(&tg.young),
-        true,
-        achieved(
-            statics.iter().map(|s| Some(s.0)).collect(),
-            tg.young.value,
-            tg.young.tolerance,
-            false,
-        ),
-    );
-    put(
-        "poisson",
-        tri(&tg.poisson),
-        nu_feasible,
-        achieved(
-            statics.iter().map(|s| Some(s.1)).collect(),
-            tg.poisson.value,
-            tg.poisson.tolerance,
-            true,
-        ),
-    );
-    let ft = per(&|s| cell(CellKind::Tension, s).map(|c| c.peak_stress));
-    put(
-        "tensile_strength",
-        tri(&tg.tensile_strength),
-        !infeasible.contains(&Quantity::Tensile),
-        achieved(
-            ft,
-            tg.tensile_strength.value,
-            tg.tensile_strength.tolerance,
-            false,
-        ),
-    );
-    if let Some(g) = &tg.fracture_energy {
-        let v = per(&|s| cell(CellKind::Tension, s).map(|c| c.fracture_energy));
-        put(
-            "fracture_energy",
-            tri(g),
-            !infeasible.contains(&Quantity::Softening),
-            achieved(v, g.value, g.tolerance, false),
-        );
-    }
-    if let Some(g) = &tg.softening_strain {
-        let v = per(&|s| cell(CellKind::Tension, s).and_then(|c| c.softening_strain));
-        put(
-            "softening_strain",
-            tri(&g.as_target()),
-            !infeasible.contains(&Quantity::Softening),
-            achieved(v, g.value, g.tolerance, false),
-        );
-    }
-    let fc = per(&|s| cell(CellKind::Compression, s).map(|c| c.peak_stress));
-    put(
-        "compressive_strength",
-        tri(&tg.compressive_strength),
-        !infeasible.contains(&Quantity::Compressive),
-        achieved(
-            fc.clone(),
-            tg.compressive_strength.value,
-            tg.compressive_strength.tolerance,
-            false,
-        ),
-    );
-    if let Some(g) = &tg.biaxial_ratio {
-        let v = per(&|s| {
-            let b = cell(CellKind::Biaxial, s)?;
-            let c = cell(CellKind::Compression, s)?;
-            Some(b.peak_stress / c.peak_stress)
-        });
-        let mut a = achieved(v, g.value, g.tolerance, false);
-        a.lower_bound = seeds
-            .iter()
-            .any(|s| cell(CellKind::Biaxial, *s).is_some_and(|b| !b.reached_peak));
-        put(
-            "biaxial_ratio",
-            tri(g),
-            !infeasible.contains(&Quantity::Biaxial),
-            a,
-        );
-    }
-    // Converged: every reachable target within tolerance on the calibration
-    // packing.
-    let converged = ach.iter().all(|(k, a)| {
-        let tv = targets[k];
-        !tv.feasible
-            || a.calibration_packing.is_some_and(|v| {
-                let e = if k == "poisson" {
-                    v - tv.value
-                } else {
-                    (v - tv.value) / tv.value
-                };
-                e.abs() <= tv.tolerance
-            })
-    });
-    CalibrationSummary {
-        version: CALIBRATION_VERSION,
-        parameters: *p,
-        interaction_ratio: t.model.interaction_ratio,
-        targets,
-        achieved: ach,
-        converged,
-        limits,
-        orientation,
-        stages,
-        evaluations,
-        cell_runs,
-        particles: t.particles(),
-        radius: t.model.radius,
-        seeds: seeds.clone(),
-        cell_size,
-        seconds,
-        files: Vec::new(),
-    }
-}
-
-/// `calibrated.toml`: a complete run config (uniaxial tension at the chosen
-/// orientation on a generated cell like the calibration's) whose `[model]`
-/// holds the calibrated parameters.
-pub(super) fn calibrated_toml(t: &TargetsFile, s: &CalibrationSummary) -> String {
-    let p = &s.parameters;
-    let mut h = String::new();
-    let _ = writeln!(
-        h,
+/// `calibrated.toml`: [`calibrated_config`] serialized, under a comment.
+pub fn calibrated_toml(t: &TargetsFile, s: &CalibrationSummary) -> Result<String, RunError> {
+    let body = toml::to_string(&calibrated_config(t, s))
+        .map_err(|e| crate::error::invalid(format!("cannot write calibrated.toml: {e}")))?;
+    Ok(format!(
         "# Calibrated by `pericell calibrate` ({} evaluations, {} cell runs).\n\
          # Run it with `pericell run calibrated.toml --out DIR`, or copy [model] into a config.\n\
-         version = 1\n\n[packing]\nparticles = {}\nseed = {}\nradius = {:e}\npolydispersity = {}\n\n\
-         [model]\ninteraction_ratio = {}\nyoung_bond = {:e}          # E_b, Pa\n\
-         shear_ratio = {}     # G_b/E_b (G_b = {:e} Pa)\neps0 = {:e}\nepsf = {:e}\n\
-         cohesion = {:e}            # c0, Pa\nfriction_angle = {}    # degrees\ndensity = {}\n\n\
-         [loading]\npreset = \"uniaxial-tension\"\norientation = {}\nfinal_strain = {:e}\n\
-         steps_per_unit_strain = {:e}\nstop_fraction = 0.2",
-        s.evaluations,
-        s.cell_runs,
-        s.particles,
-        t.model.seeds[0],
-        t.model.radius,
-        t.model.polydispersity,
-        t.model.interaction_ratio,
-        p.young_bond,
-        p.shear_ratio,
-        p.shear_bond,
-        p.eps0,
-        p.epsf,
-        p.cohesion,
-        p.friction_angle,
-        t.model.density,
-        s.orientation.tension,
-        60.0 * t.targets.tensile_strength.value / t.targets.young.value,
-        t.calibration.steps_per_unit_strain,
-    );
-    h
-}
-
-/// Angle, tension peak, compression peak.
-type AnglePeaks = (f64, Option<f64>, Option<f64>);
-
-fn fmt_value(key: &str, v: Option<f64>) -> String {
-    match v {
-        None => "—".into(),
-        Some(v) => match key {
-            "young" => format!("{:.2} GPa", v / 1e9),
-            "tensile_strength" | "compressive_strength" => format!("{:.3} MPa", v / 1e6),
-            "fracture_energy" => format!("{v:.1} J/m²"),
-            "softening_strain" => format!("{v:.4e}"),
-            _ => format!("{v:.4}"),
-        },
-    }
-}
-
-/// Rows of the target-vs-achieved table: quantity, target ± tolerance,
-/// calibration packing, mean ± std over seeds, status.
-pub fn achieved_rows(s: &CalibrationSummary) -> Vec<[String; 5]> {
-    s.targets
-        .iter()
-        .map(|(k, tv)| {
-            let a = &s.achieved[k];
-            let tol = if k == "poisson" {
-                format!("± {}", tv.tolerance)
-            } else {
-                format!("± {:.0} %", 100.0 * tv.tolerance)
-            };
-            let bound = if a.lower_bound { "≥ " } else { "" };
-            let status = if !tv.feasible {
-                "not reachable (see limits)".to_string()
-            } else if a.within_tolerance {
-                "within tolerance".into()
-            } else {
-                "outside tolerance".into()
-            };
-            [
-                k.clone(),
-                format!("{} {tol}", fmt_value(k, Some(tv.value))),
-                format!("{bound}{}", fmt_value(k, a.calibration_packing)),
-                format!("{bound}{} ± {}", fmt_value(k, a.mean), fmt_value(k, a.std)),
-                status,
-            ]
-        })
-        .collect()
+         {body}",
+        s.evaluations, s.cell_runs
+    ))
 }
 
 fn curves_figure(dir: &Path, cells: &[CellResult]) -> Result<Vec<PathBuf>, RunError> {
@@ -287,10 +62,10 @@ fn curves_figure(dir: &Path, cells: &[CellResult]) -> Result<Vec<PathBuf>, RunEr
     ] {
         let mut plot = LinePlot::new(title.to_string(), "driving strain", "driving stress (MPa)");
         for c in cells.iter().filter(|c| c.kind == kind) {
-            let curve = drive_curve(&c.dir)?;
+            let rows = pericell_io::read_series(dir.join(&c.dir).join("series.csv"))?;
             plot = plot.with_series(Series::new(
                 format!("seed {} ({}°)", c.seed, c.orientation),
-                curve,
+                drive_curve(&rows),
                 SeriesStyle::Line,
             ));
         }
@@ -348,6 +123,10 @@ fn envelope_figure(
         "σ_yy (MPa)",
     )
     .with_series(Series::new("peaks", poly, SeriesStyle::LineAndPoints));
+    let lb = lower_bounds(set, 1e6);
+    if !lb.is_empty() {
+        plot = plot.with_series(Series::points("no peak (stress reached)", lb));
+    }
     let ft = s.targets["tensile_strength"].value / 1e6;
     let fc = s.targets["compressive_strength"].value / 1e6;
     plot = plot.with_series(Series::new(
@@ -368,37 +147,115 @@ fn rel(dir: &Path, f: &Path) -> String {
         .into_owned()
 }
 
-/// Write `calibrated.toml`, the figures and `report.html`; returns the
-/// files.
-pub(super) fn write_outputs(
+/// The calibrated parameters as table rows.
+fn parameter_rows(s: &CalibrationSummary) -> Vec<Vec<String>> {
+    let p = &s.parameters;
+    vec![
+        vec!["E_b".into(), format!("{:.4e} Pa", p.young_bond)],
+        vec![
+            "G_b".into(),
+            format!("{:.4e} Pa (α = {:.4})", p.shear_bond, p.shear_ratio),
+        ],
+        vec!["ε0".into(), format!("{:.4e}", p.eps0)],
+        vec!["εf".into(), format!("{:.4e}", p.epsf)],
+        vec!["c0".into(), format!("{:.4e} Pa", p.cohesion)],
+        vec!["φ".into(), format!("{:.2}°", p.friction_angle)],
+    ]
+}
+
+/// Angle, tension peak, compression peak.
+type AnglePeaks = (f64, Option<f64>, Option<f64>);
+
+/// The orientation section: chosen angles, and the re-check if any.
+fn orientation_section(page: &mut Page, s: &CalibrationSummary) {
+    let o = &s.orientation;
+    page.heading("Orientation");
+    let mut text = format!(
+        "Searched {:?}°; most brittle in tension {}°, in compression {}°.",
+        o.angles, o.tension, o.compression
+    );
+    let (Some(rt), Some(rc)) = (o.recheck_tension, o.recheck_compression) else {
+        page.text(&text);
+        return;
+    };
+    text.push_str(&format!(
+        " Re-checked with the final parameters: tension {rt}°, compression {rc}°"
+    ));
+    if rt == o.tension && rc == o.compression {
+        page.text(&format!("{text} (unchanged)."));
+    } else {
+        let spread = |f: &dyn Fn(&AnglePeaks) -> Option<f64>| {
+            let v: Vec<f64> = o.recheck_peaks.iter().filter_map(f).collect();
+            let (lo, hi) = v
+                .iter()
+                .fold((f64::MAX, f64::MIN), |(a, b), x| (a.min(*x), b.max(*x)));
+            if v.is_empty() {
+                0.0
+            } else {
+                100.0 * (hi - lo) / lo
+            }
+        };
+        page.markup(&format!(
+            "{} — <b class=\"bad\">changed</b>; the calibration holds at the first choice. The \
+             peaks differ by {:.1} % (tension) and {:.1} % (compression) over the angles: \
+             compare with the scatter over seeds above.",
+            esc(&text),
+            spread(&|r| r.1),
+            spread(&|r| r.2)
+        ));
+    }
+    let rows: Vec<Vec<String>> = o
+        .recheck_peaks
+        .iter()
+        .map(|(a, pt, pc)| {
+            vec![
+                format!("{a}°"),
+                fmt_value("tensile_strength", *pt),
+                fmt_value("compressive_strength", *pc),
+            ]
+        })
+        .collect();
+    page.table(&["angle", "f_t", "f_c"], &rows);
+}
+
+fn evaluation_rows(history: &[EvaluationRecord]) -> Vec<Vec<String>> {
+    history
+        .iter()
+        .map(|r| {
+            let q = &r.responses;
+            let mpa = |v: Option<f64>| v.map_or("—".into(), |v| format!("{:.3}", v / 1e6));
+            vec![
+                r.index.to_string(),
+                r.stage.clone(),
+                format!("{:.4e}", r.parameters.eps0),
+                format!("{:.4e}", r.parameters.epsf),
+                format!("{:.3}", r.parameters.cohesion / 1e6),
+                format!("{:.2}", r.parameters.friction_angle),
+                mpa(q.tensile_strength),
+                match (q.fracture_energy, q.softening_strain) {
+                    (Some(g), _) => format!("{g:.1} J/m²"),
+                    (None, Some(e)) => format!("{e:.4e}"),
+                    _ => "—".into(),
+                },
+                mpa(q.compressive_strength),
+                format!("{:.3e}", r.misfit),
+                r.new_runs.to_string(),
+            ]
+        })
+        .collect()
+}
+
+/// The report page.
+fn page(
     dir: &Path,
-    t: &TargetsFile,
     s: &CalibrationSummary,
     history: &[EvaluationRecord],
-    cells: &[CellResult],
-    env: &Option<EnvelopeReport>,
-) -> Result<Vec<PathBuf>, RunError> {
-    let mut files = Vec::new();
-    let toml_path = dir.join("calibrated.toml");
-    write_text_atomic(&toml_path, &calibrated_toml(t, s))?;
-    files.push(toml_path);
-    let curves = curves_figure(dir, cells)?;
-    let conv = convergence_figure(dir, history)?;
-    let envf = match env {
-        Some(e) => envelope_figure(dir, e, s)?,
-        None => None,
-    };
-    let mut h = String::new();
-    let _ = write!(
-        h,
-        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
-         <title>pericell calibration</title>\n<style>\n\
-         body {{ font-family: sans-serif; max-width: 1100px; margin: 2em auto; }}\n\
-         table {{ border-collapse: collapse; margin: 1em 0; }}\n\
-         td, th {{ border: 1px solid #aaa; padding: 2px 8px; text-align: left; }}\n\
-         img {{ max-width: 100%; }} .bad {{ color: #a00; }}\n</style>\n</head>\n<body>\n\
-         <h1>pericell calibration</h1>\n<p>{} cells of N = {} particles (r = {} m, C = {:.4} m, \
-         I_r = {}), seeds {:?}. {} evaluations, {} cell simulations, {:.0} s. {}</p>\n",
+    figures: (&[PathBuf], &Path, Option<&PathBuf>),
+) -> String {
+    let mut page = Page::new("pericell calibration");
+    page.markup(&format!(
+        "{} cells of N = {} particles (r = {} m, C = {:.4} m, I_r = {}), seeds {:?}. {} \
+         evaluations, {} cell simulations, {:.0} s. {}",
         s.seeds.len(),
         s.particles,
         s.radius,
@@ -413,158 +270,122 @@ pub(super) fn write_outputs(
         } else {
             "<b class=\"bad\">Not every reachable target is within its tolerance.</b>"
         }
+    ));
+    page.heading("Targets and achieved values").table(
+        &[
+            "quantity",
+            "target",
+            "calibration packing",
+            "mean ± std over seeds",
+            "status",
+        ],
+        &super::achieved_rows(s)
+            .into_iter()
+            .map(Vec::from)
+            .collect::<Vec<_>>(),
     );
-    h.push_str(
-        "<h2>Targets and achieved values</h2>\n<table>\n<tr><th>quantity</th><th>target</th>\
-         <th>calibration packing</th><th>mean ± std over seeds</th><th>status</th></tr>\n",
-    );
-    for r in achieved_rows(s) {
-        let _ = writeln!(
-            h,
-            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
-            esc(&r[0]),
-            esc(&r[1]),
-            esc(&r[2]),
-            esc(&r[3]),
-            esc(&r[4])
-        );
-    }
-    h.push_str("</table>\n");
     if !s.limits.is_empty() {
-        h.push_str("<h2>Limits: targets this model cannot reach</h2>\n<ul>\n");
-        for l in &s.limits {
-            let _ = writeln!(
-                h,
-                "<li><b>{}</b>: target {}, closest {}. {}</li>",
-                esc(&l.quantity),
-                esc(&fmt_value(&l.quantity, Some(l.target))),
-                esc(&fmt_value(&l.quantity, Some(l.closest))),
-                esc(&l.reason)
-            );
-        }
-        h.push_str("</ul>\n");
-    }
-    let p = &s.parameters;
-    let _ = write!(
-        h,
-        "<h2>Calibrated parameters</h2>\n<table>\n\
-         <tr><td>E_b</td><td>{:.4e} Pa</td></tr>\n<tr><td>G_b</td><td>{:.4e} Pa (α = {:.4})</td></tr>\n\
-         <tr><td>ε0</td><td>{:.4e}</td></tr>\n<tr><td>εf</td><td>{:.4e}</td></tr>\n\
-         <tr><td>c0</td><td>{:.4e} Pa</td></tr>\n<tr><td>φ</td><td>{:.2}°</td></tr>\n</table>\n\
-         <p><a href=\"calibrated.toml\">calibrated.toml</a> runs as is with <code>pericell run</code>.</p>\n",
-        p.young_bond, p.shear_bond, p.shear_ratio, p.eps0, p.epsf, p.cohesion, p.friction_angle
-    );
-    let o = &s.orientation;
-    let _ = write!(
-        h,
-        "<h2>Orientation</h2>\n<p>Searched {:?}°; most brittle in tension {}°, in compression {}°.",
-        o.angles, o.tension, o.compression
-    );
-    if let (Some(rt), Some(rc)) = (o.recheck_tension, o.recheck_compression) {
-        let _ = write!(
-            h,
-            " Re-checked with the final parameters: tension {rt}°, compression {rc}°{}.",
-            if rt == o.tension && rc == o.compression {
-                " (unchanged)".to_string()
-            } else {
-                let spread = |f: &dyn Fn(&AnglePeaks) -> Option<f64>| {
-                    let v: Vec<f64> = o.recheck_peaks.iter().filter_map(f).collect();
-                    let (lo, hi) = v
-                        .iter()
-                        .fold((f64::MAX, f64::MIN), |(a, b), x| (a.min(*x), b.max(*x)));
-                    if v.is_empty() {
-                        0.0
-                    } else {
-                        100.0 * (hi - lo) / lo
-                    }
-                };
+        page.heading("Limits: targets this model cannot reach");
+        let items: Vec<String> = s
+            .limits
+            .iter()
+            .map(|l| {
                 format!(
-                    " — <b class=\"bad\">changed</b>; the calibration holds at the first \
-                     choice. The peaks differ by {:.1} % (tension) and {:.1} % (compression) \
-                     over the angles: compare with the scatter over seeds above",
-                    spread(&|r| r.1),
-                    spread(&|r| r.2)
+                    "<b>{}</b>: target {}, closest {}. {}",
+                    esc(&l.quantity),
+                    esc(&fmt_value(&l.quantity, Some(l.target))),
+                    esc(&fmt_value(&l.quantity, Some(l.closest))),
+                    esc(&l.reason)
                 )
-            }
-        );
-        h.push_str("</p>\n<table>\n<tr><th>angle</th><th>f_t</th><th>f_c</th></tr>\n");
-        for (a, pt, pc) in &o.recheck_peaks {
-            let _ = writeln!(
-                h,
-                "<tr><td>{a}°</td><td>{}</td><td>{}</td></tr>",
-                fmt_value("tensile_strength", *pt),
-                fmt_value("compressive_strength", *pc)
-            );
-        }
-        h.push_str("</table>\n");
-    } else {
-        h.push_str("</p>\n");
+            })
+            .collect();
+        page.list(&items);
     }
-    let _ = writeln!(
-        h,
-        "<h2>Fitted curves</h2>\n<img src=\"{}\" alt=\"curves\">\n\
-         <p>Tension and compression at the chosen orientations with the final parameters, one curve \
-         per packing: their spread is the packing scatter.</p>",
-        esc(&rel(dir, &curves[0]))
+    page.heading("Calibrated parameters")
+        .table(&[], &parameter_rows(s))
+        .markup(
+            "<a href=\"calibrated.toml\">calibrated.toml</a> runs as is with \
+             <code>pericell run</code>.",
+        );
+    orientation_section(&mut page, s);
+    let (curves, conv, env) = figures;
+    page.heading("Fitted curves").figure(
+        &rel(dir, &curves[0]),
+        "curves",
+        "Tension and compression at the chosen orientations with the final parameters, one \
+         curve per packing: their spread is the packing scatter.",
     );
-    let _ = writeln!(
-        h,
-        "<h2>Convergence</h2>\n<img src=\"{}\" alt=\"convergence\">\n<table>\n\
-         <tr><th>stage</th><th>evaluations</th><th>end</th></tr>",
-        esc(&rel(dir, &conv))
+    let stages: Vec<Vec<String>> = s
+        .stages
+        .iter()
+        .map(|st| {
+            vec![
+                st.name.clone(),
+                st.evaluations.to_string(),
+                st.end.map_or("—".into(), |e| format!("{e:?}")),
+            ]
+        })
+        .collect();
+    page.heading("Convergence")
+        .figure(
+            &rel(dir, conv),
+            "convergence",
+            "log₁₀ misfit per evaluation and stage.",
+        )
+        .table(&["stage", "evaluations", "end"], &stages);
+    if let Some(f) = env {
+        page.heading("Failure envelope").figure(
+            &rel(dir, f),
+            "envelope",
+            "Peaks of plane-stress paths of the calibrated material (folder \
+             <code>envelope/</code>); paths that harden to their end (biaxial compression) are \
+             drawn as separate markers at the stress they reached, not as failure.",
+        );
+    }
+    page.heading("Evaluations").table(
+        &[
+            "#",
+            "stage",
+            "ε0",
+            "εf",
+            "c0 (MPa)",
+            "φ",
+            "f_t (MPa)",
+            "softening",
+            "f_c (MPa)",
+            "misfit",
+            "new runs",
+        ],
+        &evaluation_rows(history),
     );
-    for st in &s.stages {
-        let _ = writeln!(
-            h,
-            "<tr><td>{}</td><td>{}</td><td>{}</td></tr>",
-            esc(&st.name),
-            st.evaluations,
-            st.end.map_or("—".into(), |e| format!("{e:?}"))
-        );
-    }
-    h.push_str("</table>\n");
-    if let Some(f) = &envf {
-        let _ = writeln!(
-            h,
-            "<h2>Failure envelope</h2>\n<img src=\"{}\" alt=\"envelope\">\n<p>Peaks of \
-             plane-stress paths of the calibrated material (folder <code>envelope/</code>); paths \
-             that harden to their end (biaxial compression) are left out.</p>",
-            esc(&rel(dir, f))
-        );
-    }
-    h.push_str(
-        "<h2>Evaluations</h2>\n<table>\n<tr><th>#</th><th>stage</th><th>ε0</th><th>εf</th>\
-         <th>c0 (MPa)</th><th>φ</th><th>f_t (MPa)</th><th>softening</th><th>f_c (MPa)</th>\
-         <th>misfit</th><th>new runs</th></tr>\n",
-    );
-    for r in history {
-        let q = &r.responses;
-        let _ = writeln!(
-            h,
-            "<tr><td>{}</td><td>{}</td><td>{:.4e}</td><td>{:.4e}</td><td>{:.3}</td><td>{:.2}</td>\
-             <td>{}</td><td>{}</td><td>{}</td><td>{:.3e}</td><td>{}</td></tr>",
-            r.index,
-            esc(&r.stage),
-            r.parameters.eps0,
-            r.parameters.epsf,
-            r.parameters.cohesion / 1e6,
-            r.parameters.friction_angle,
-            q.tensile_strength
-                .map_or("—".into(), |v| format!("{:.3}", v / 1e6)),
-            match (q.fracture_energy, q.softening_strain) {
-                (Some(g), _) => format!("{g:.1} J/m²"),
-                (None, Some(e)) => format!("{e:.4e}"),
-                _ => "—".into(),
-            },
-            q.compressive_strength
-                .map_or("—".into(), |v| format!("{:.3}", v / 1e6)),
-            r.misfit,
-            r.new_runs
-        );
-    }
-    h.push_str("</table>\n</body>\n</html>\n");
+    page.finish()
+}
+
+/// Write `calibrated.toml`, the figures and `report.html`; returns the
+/// files.
+pub(super) fn write_outputs(
+    dir: &Path,
+    t: &TargetsFile,
+    s: &CalibrationSummary,
+    history: &[EvaluationRecord],
+    cells: &[CellResult],
+    env: &Option<EnvelopeReport>,
+) -> Result<Vec<PathBuf>, RunError> {
+    let mut files = Vec::new();
+    let toml_path = dir.join("calibrated.toml");
+    write_text_atomic(&toml_path, &calibrated_toml(t, s)?)?;
+    files.push(toml_path);
+    let curves = curves_figure(dir, cells)?;
+    let conv = convergence_figure(dir, history)?;
+    let envf = match env {
+        Some(e) => envelope_figure(dir, e, s)?,
+        None => None,
+    };
     let html = dir.join("report.html");
-    write_text_atomic(&html, &h)?;
+    write_text_atomic(
+        &html,
+        &page(dir, s, history, (&curves, &conv, envf.as_ref())),
+    )?;
     files.push(html);
     files.extend(curves);
     files.push(conv);

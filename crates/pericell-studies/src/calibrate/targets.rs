@@ -20,7 +20,9 @@
 //! tolerance is absolute. Weights (default 1) scale a target's share of the
 //! misfit `M = Σ w_i (r_i / tol_i)²`, `r_i` the relative error.
 
-use crate::config::ConfigError;
+use crate::experiment::config::{check_model, ConfigError};
+use crate::model::ModelConfig;
+use crate::params::{Param, POLYDISPERSITY, RADIUS};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -96,51 +98,124 @@ pub struct Targets {
     pub biaxial_ratio: Option<Target>,
 }
 
-/// `[model]`: what is chosen, not calibrated.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+/// `[model]`: what is chosen, not calibrated — the cell (radius, size,
+/// seeds) and the model ([`ModelConfig`]: interaction ratio, `law`, and
+/// the law's parameters that the calibration does not fit, e.g. the density
+/// and the start value of φ). The law's calibrated keys are refused here.
+#[derive(Debug, Clone, PartialEq)]
 pub struct ModelChoice {
-    /// Interaction ratio I_r. Default 1.5.
-    #[serde(default = "d_ir")]
-    pub interaction_ratio: f64,
     /// Mean particle radius r (m). Default 5e-3. G_F scales with it.
-    #[serde(default = "d_radius")]
     pub radius: f64,
     /// Particles per cell N. Default 2000 (unless `cell_size` is given).
-    #[serde(default)]
     pub particles: Option<usize>,
     /// Cell edge C (m), instead of `particles`: N = 0.634 C³ / (4/3 π r³).
-    #[serde(default)]
     pub cell_size: Option<f64>,
     /// Relative half-width of the radius distribution. Default 0.
-    #[serde(default)]
     pub polydispersity: f64,
     /// Packing seeds: the first calibrates, all give the scatter. Default
     /// [1, 2, 3].
-    #[serde(default = "d_seeds")]
     pub seeds: Vec<u64>,
-    /// Friction angle φ (degrees): the start value, and the value kept when
-    /// no target identifies it (without `biaxial_ratio`). Default 30.
-    #[serde(default = "d_phi")]
-    pub friction_angle: f64,
-    /// Particle density (kg/m³; scaled freely, runs are quasi-static).
-    /// Default 2500.
-    #[serde(default = "d_density")]
-    pub density: f64,
+    /// Interaction ratio, law and the law's fixed parameters.
+    pub model: ModelConfig,
 }
 
 impl Default for ModelChoice {
     fn default() -> Self {
         Self {
-            interaction_ratio: d_ir(),
             radius: d_radius(),
             particles: None,
             cell_size: None,
             polydispersity: 0.0,
             seeds: d_seeds(),
-            friction_angle: d_phi(),
-            density: d_density(),
+            model: ModelConfig::default(),
         }
+    }
+}
+
+/// The cell keys of `[model]`; everything else is the model's.
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CellChoice {
+    #[serde(default = "d_radius")]
+    radius: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    particles: Option<usize>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    cell_size: Option<f64>,
+    #[serde(default)]
+    polydispersity: f64,
+    #[serde(default = "d_seeds")]
+    seeds: Vec<u64>,
+}
+
+const CELL_KEYS: [&str; 5] = [
+    "radius",
+    "particles",
+    "cell_size",
+    "polydispersity",
+    "seeds",
+];
+
+impl ModelChoice {
+    fn from_value(v: serde_json::Value) -> Result<Self, String> {
+        let serde_json::Value::Object(mut map) = v else {
+            return Err("[model] must be a table".into());
+        };
+        let cell: serde_json::Map<_, _> = CELL_KEYS
+            .iter()
+            .filter_map(|k| map.remove_entry(*k))
+            .collect();
+        let c: CellChoice =
+            serde_json::from_value(serde_json::Value::Object(cell)).map_err(|e| e.to_string())?;
+        let keys: Vec<String> = map.keys().cloned().collect();
+        let model = ModelConfig::from_value(serde_json::Value::Object(map))?;
+        if let Some(k) = keys
+            .iter()
+            .find(|k| model.law.calibrated_keys().contains(&k.as_str()))
+        {
+            return Err(format!(
+                "`model.{k}` is what the calibration finds; remove it from the targets file"
+            ));
+        }
+        Ok(Self {
+            radius: c.radius,
+            particles: c.particles,
+            cell_size: c.cell_size,
+            polydispersity: c.polydispersity,
+            seeds: c.seeds,
+            model,
+        })
+    }
+
+    fn to_value(&self) -> serde_json::Value {
+        let cell = CellChoice {
+            radius: self.radius,
+            particles: self.particles,
+            cell_size: self.cell_size,
+            polydispersity: self.polydispersity,
+            seeds: self.seeds.clone(),
+        };
+        let mut v = serde_json::to_value(cell).expect("plain struct");
+        let mut model = self.model.to_value();
+        for k in self.model.law.calibrated_keys() {
+            model.as_object_mut().expect("a table").remove(*k);
+        }
+        if let (Some(a), serde_json::Value::Object(b)) = (v.as_object_mut(), model) {
+            a.extend(b);
+        }
+        v
+    }
+}
+
+impl Serialize for ModelChoice {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        self.to_value().serialize(s)
+    }
+}
+
+impl<'de> Deserialize<'de> for ModelChoice {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        Self::from_value(serde_json::Value::deserialize(d)?).map_err(serde::de::Error::custom)
     }
 }
 
@@ -207,20 +282,11 @@ fn d_one() -> f64 {
 fn d_half() -> f64 {
     0.5
 }
-fn d_ir() -> f64 {
-    1.5
-}
 fn d_radius() -> f64 {
     5e-3
 }
 fn d_seeds() -> Vec<u64> {
     vec![1, 2, 3]
-}
-fn d_phi() -> f64 {
-    30.0
-}
-fn d_density() -> f64 {
-    2500.0
 }
 fn d_orientations() -> Vec<f64> {
     vec![0.0, 15.0, 30.0, 45.0]
@@ -276,19 +342,22 @@ impl TargetsFile {
 
     /// Check ranges; the error names the key and says what to do.
     pub fn validate(&self, path: &Path) -> Result<(), ConfigError> {
-        let err = |key: &str, value: String, reason: &str| ConfigError::Value {
-            path: PathBuf::from(path),
-            key: key.to_string(),
-            value,
-            reason: reason.to_string(),
-        };
         if self.version != TARGETS_VERSION {
-            return Err(err(
+            return Err(value_error(
+                path,
                 "version",
                 self.version.to_string(),
                 "this build reads targets files of version 1",
             ));
         }
+        self.validate_targets(path)?;
+        self.validate_model(path)?;
+        self.validate_procedure(path)
+    }
+
+    /// `[targets]`: values, tolerances, weights, one softening target.
+    fn validate_targets(&self, path: &Path) -> Result<(), ConfigError> {
+        let err = |key: &str, value: String, reason: &str| value_error(path, key, value, reason);
         let t = &self.targets;
         let check = |key: &str, tg: &Target, lo: f64, hi: f64| -> Result<(), ConfigError> {
             if !(tg.value.is_finite() && tg.value > lo && tg.value < hi) {
@@ -361,21 +430,21 @@ impl TargetsFile {
                  stronger in compression)",
             ));
         }
+        Ok(())
+    }
+
+    /// `[model]`: the cell and the model (checked as a run config's).
+    fn validate_model(&self, path: &Path) -> Result<(), ConfigError> {
+        let err = |key: &str, value: String, reason: &str| value_error(path, key, value, reason);
         let m = &self.model;
-        if !(m.interaction_ratio.is_finite() && m.interaction_ratio >= 1.0) {
-            return Err(err(
-                "model.interaction_ratio",
-                m.interaction_ratio.to_string(),
-                "must be at least 1",
-            ));
-        }
-        if !(m.radius.is_finite() && m.radius > 0.0) {
-            return Err(err(
-                "model.radius",
-                m.radius.to_string(),
-                "must be positive (m)",
-            ));
-        }
+        let param = |p: &Param, v: f64| {
+            p.check(v)
+                .map(|_| ())
+                .map_err(|r| err(&format!("model.{}", p.key), v.to_string(), &r))
+        };
+        check_model(path, &m.model)?;
+        param(&RADIUS, m.radius)?;
+        param(&POLYDISPERSITY, m.polydispersity)?;
         if m.particles.is_some() && m.cell_size.is_some() {
             return Err(err(
                 "model.cell_size",
@@ -405,13 +474,6 @@ impl TargetsFile {
                  (use at least 1000 for calibration)",
             ));
         }
-        if !(0.0..0.5).contains(&m.polydispersity) {
-            return Err(err(
-                "model.polydispersity",
-                m.polydispersity.to_string(),
-                "must be in [0, 0.5)",
-            ));
-        }
         if m.seeds.is_empty() {
             return Err(err("model.seeds", "[]".into(), "give at least one seed"));
         }
@@ -424,20 +486,12 @@ impl TargetsFile {
                 ));
             }
         }
-        if !(m.friction_angle > 0.0 && m.friction_angle < 80.0) {
-            return Err(err(
-                "model.friction_angle",
-                m.friction_angle.to_string(),
-                "must be in (0, 80) degrees",
-            ));
-        }
-        if !(m.density.is_finite() && m.density > 0.0) {
-            return Err(err(
-                "model.density",
-                m.density.to_string(),
-                "must be positive",
-            ));
-        }
+        Ok(())
+    }
+
+    /// `[calibration]`.
+    fn validate_procedure(&self, path: &Path) -> Result<(), ConfigError> {
+        let err = |key: &str, value: String, reason: &str| value_error(path, key, value, reason);
         let c = &self.calibration;
         if c.orientations.is_empty() || c.orientations.iter().any(|a| !a.is_finite()) {
             return Err(err(
@@ -468,6 +522,15 @@ impl TargetsFile {
             ));
         }
         Ok(())
+    }
+}
+
+fn value_error(path: &Path, key: &str, value: String, reason: &str) -> ConfigError {
+    ConfigError::Value {
+        path: PathBuf::from(path),
+        key: key.to_string(),
+        value,
+        reason: reason.to_string(),
     }
 }
 

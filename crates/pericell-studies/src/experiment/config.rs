@@ -1,7 +1,11 @@
-//! Run configuration (TOML). Every key has a default except the packing;
-//! unknown keys are errors; values are checked and a bad one is reported
-//! with its key. Units: SI, angles in degrees.
+//! The run configuration (TOML): `version`, `[packing]`, `[model]`,
+//! `[loading]`, `[engine]`, `[output]`. Every key has a default except the
+//! packing; unknown keys are errors; values are checked and a bad one is
+//! reported with its key. Units: SI, angles in degrees.
 
+use crate::model::ModelConfig;
+use crate::params::{Param, PARTICLES, POLYDISPERSITY, RADIUS};
+use pericell_core::dem::DemParams;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
@@ -13,20 +17,31 @@ pub const CONFIG_VERSION: u32 = 1;
 #[derive(Debug, Error)]
 pub enum ConfigError {
     /// The file could not be read.
-    #[error("cannot read config {path}: {source}")]
+    #[error("cannot read config {}: {source}", path.display())]
     Read {
+        /// The file.
         path: PathBuf,
+        /// The OS error.
         source: std::io::Error,
     },
     /// TOML syntax, an unknown key or a wrong type (toml names the key and line).
-    #[error("{path}: {message}")]
-    Parse { path: PathBuf, message: String },
-    /// A value out of range.
-    #[error("{path}: `{key}` = {value}: {reason}")]
-    Value {
+    #[error("{}: {message}", path.display())]
+    Parse {
+        /// The file.
         path: PathBuf,
+        /// toml's message, on one line.
+        message: String,
+    },
+    /// A value out of range.
+    #[error("{}: `{key}` = {value}: {reason}", path.display())]
+    Value {
+        /// The file.
+        path: PathBuf,
+        /// The dotted key.
         key: String,
+        /// The value as given.
         value: String,
+        /// What is wrong and what to do.
         reason: String,
     },
 }
@@ -61,48 +76,18 @@ pub struct PackingConfig {
     /// packing is generated from `particles`, `seed`, `radius`, `polydispersity`.
     #[serde(default)]
     pub file: Option<PathBuf>,
-    /// Spheres to generate. Default 2000.
+    /// Spheres to generate ([`PARTICLES`]).
     #[serde(default = "d_particles")]
     pub particles: usize,
     /// Seed of the generator. Default 1.
     #[serde(default = "d_seed")]
     pub seed: u64,
-    /// Mean radius (m). Default 1e-3.
+    /// Mean radius (m; [`RADIUS`]).
     #[serde(default = "d_radius")]
     pub radius: f64,
-    /// Relative half-width of the radius distribution. Default 0.
+    /// Relative half-width of the radius distribution ([`POLYDISPERSITY`]).
     #[serde(default)]
     pub polydispersity: f64,
-}
-
-/// `[model]`: interaction ratio and the six micro-parameters.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ModelConfig {
-    /// Interaction ratio I_r ≥ 1. Default 1.5.
-    #[serde(default = "d_ir")]
-    pub interaction_ratio: f64,
-    /// Bond normal modulus E_b (Pa). Default 30e9.
-    #[serde(default = "d_young")]
-    pub young_bond: f64,
-    /// Shear ratio α = G_b/E_b. Default 0.2.
-    #[serde(default = "d_alpha")]
-    pub shear_ratio: f64,
-    /// Elastic limit tensile strain ε0. Default 1e-4.
-    #[serde(default = "d_eps0")]
-    pub eps0: f64,
-    /// Tensile strain at full damage εf. Default 1e-3.
-    #[serde(default = "d_epsf")]
-    pub epsf: f64,
-    /// Initial shear cohesion c0 (Pa). Default 5e6.
-    #[serde(default = "d_c0")]
-    pub cohesion: f64,
-    /// Friction angle φ (degrees). Default 30.
-    #[serde(default = "d_phi")]
-    pub friction_angle: f64,
-    /// Particle density (kg/m³); may be scaled, runs are quasi-static. Default 2500.
-    #[serde(default = "d_density")]
-    pub density: f64,
 }
 
 /// Loading presets (paper §4.2, §5).
@@ -126,6 +111,21 @@ pub enum Preset {
     Biaxial,
     /// The path given in `[loading.custom]`.
     Custom,
+}
+
+impl Preset {
+    /// The name as written in configs (`uniaxial-tension`, …).
+    pub fn name(self) -> &'static str {
+        match self {
+            Preset::UniaxialTension => "uniaxial-tension",
+            Preset::UniaxialCompression => "uniaxial-compression",
+            Preset::SimpleShear => "simple-shear",
+            Preset::PureShear => "pure-shear",
+            Preset::Hydrostatic => "hydrostatic",
+            Preset::Biaxial => "biaxial",
+            Preset::Custom => "custom",
+        }
+    }
 }
 
 /// What one component of a custom path prescribes.
@@ -226,37 +226,13 @@ pub struct OutputConfig {
 }
 
 fn d_particles() -> usize {
-    2000
+    PARTICLES.default as usize
 }
 fn d_seed() -> u64 {
     1
 }
 fn d_radius() -> f64 {
-    1e-3
-}
-fn d_ir() -> f64 {
-    1.5
-}
-fn d_young() -> f64 {
-    30e9
-}
-fn d_alpha() -> f64 {
-    0.2
-}
-fn d_eps0() -> f64 {
-    1e-4
-}
-fn d_epsf() -> f64 {
-    1e-3
-}
-fn d_c0() -> f64 {
-    5e6
-}
-fn d_phi() -> f64 {
-    30.0
-}
-fn d_density() -> f64 {
-    2500.0
+    RADIUS.default
 }
 fn d_preset() -> Preset {
     Preset::UniaxialTension
@@ -280,10 +256,10 @@ fn d_stress_angle() -> f64 {
     225.0
 }
 fn d_damping() -> f64 {
-    0.8
+    DemParams::default().damping
 }
 fn d_safety() -> f64 {
-    0.5
+    DemParams::default().safety
 }
 fn d_every() -> usize {
     100
@@ -292,11 +268,6 @@ fn d_true() -> bool {
     true
 }
 
-impl Default for ModelConfig {
-    fn default() -> Self {
-        toml::from_str("").expect("defaults")
-    }
-}
 impl Default for LoadingConfig {
     fn default() -> Self {
         toml::from_str("").expect("defaults")
@@ -310,6 +281,178 @@ impl Default for EngineConfig {
 impl Default for OutputConfig {
     fn default() -> Self {
         toml::from_str("").expect("defaults")
+    }
+}
+
+/// The checks of one config file: each returns the error naming its key.
+struct Checker<'a> {
+    path: &'a Path,
+}
+
+impl Checker<'_> {
+    fn bad(&self, key: &str, value: impl ToString, reason: impl Into<String>) -> ConfigError {
+        ConfigError::Value {
+            path: self.path.to_path_buf(),
+            key: key.to_string(),
+            value: value.to_string(),
+            reason: reason.into(),
+        }
+    }
+
+    /// `param` under `table`.
+    fn param(&self, table: &str, param: &Param, v: f64) -> Result<(), ConfigError> {
+        param
+            .check(v)
+            .map(|_| ())
+            .map_err(|r| self.bad(&format!("{table}.{}", param.key), v, r))
+    }
+
+    fn packing(&self, p: &PackingConfig) -> Result<(), ConfigError> {
+        if p.file.is_none() {
+            self.param("packing", &PARTICLES, p.particles as f64)?;
+            self.param("packing", &RADIUS, p.radius)?;
+            self.param("packing", &POLYDISPERSITY, p.polydispersity)?;
+        }
+        Ok(())
+    }
+
+    /// The interaction ratio and the law (checked by the law itself; the
+    /// density is the engine's, see `engine_params`).
+    fn model(&self, m: &ModelConfig) -> Result<(), ConfigError> {
+        self.param(
+            "model",
+            &crate::params::INTERACTION_RATIO,
+            m.interaction_ratio,
+        )?;
+        m.law
+            .check()
+            .map_err(|e| self.bad(&format!("model.{}", e.key), e.value, e.reason))
+    }
+
+    /// The engine's parameters, checked by the engine; its names mapped to
+    /// the config's keys.
+    fn engine_params(&self, m: &ModelConfig, e: &EngineConfig) -> Result<(), ConfigError> {
+        engine_params(m, e).validate().map_err(|err| match err {
+            pericell_core::CoreError::InvalidParameter {
+                name,
+                value,
+                reason,
+            } => {
+                let key = match name {
+                    "density" => "model.density",
+                    "damping" => "engine.damping",
+                    "safety" => "engine.timestep_safety",
+                    other => other,
+                };
+                self.bad(key, value, reason)
+            }
+            other => self.bad("engine", "", other.to_string()),
+        })
+    }
+
+    fn loading(&self, l: &LoadingConfig) -> Result<(), ConfigError> {
+        if !(l.final_strain.is_finite() && l.final_strain > 0.0 && l.final_strain < 0.5) {
+            return Err(self.bad(
+                "loading.final_strain",
+                l.final_strain,
+                "must be in (0, 0.5); its sign follows the preset",
+            ));
+        }
+        if !(l.steps_per_unit_strain.is_finite() && l.steps_per_unit_strain >= 1e3) {
+            return Err(self.bad(
+                "loading.steps_per_unit_strain",
+                l.steps_per_unit_strain,
+                "must be at least 1000 (quasi-static runs need 10⁵–10⁷)",
+            ));
+        }
+        if !(0.0..1.0).contains(&l.stop_fraction) {
+            return Err(self.bad(
+                "loading.stop_fraction",
+                l.stop_fraction,
+                "must be in [0, 1)",
+            ));
+        }
+        for (key, v) in [
+            ("loading.orientation", l.orientation),
+            ("loading.stress_angle", l.stress_angle),
+        ] {
+            if !v.is_finite() {
+                return Err(self.bad(key, v, "must be finite"));
+            }
+        }
+        let ax = l.rotation_axis;
+        if ax.iter().map(|v| v * v).sum::<f64>() <= 0.0 || ax.iter().any(|v| !v.is_finite()) {
+            return Err(self.bad(
+                "loading.rotation_axis",
+                format!("{ax:?}"),
+                "must be a non-zero vector",
+            ));
+        }
+        if l.preset == Preset::Custom {
+            self.custom(l.custom.as_ref())?;
+        }
+        Ok(())
+    }
+
+    fn custom(&self, c: Option<&CustomPath>) -> Result<(), ConfigError> {
+        let Some(c) = c else {
+            return Err(self.bad(
+                "loading.custom",
+                "missing",
+                "preset \"custom\" needs a [loading.custom] table with six components",
+            ));
+        };
+        if c.components.len() != 6 {
+            return Err(self.bad(
+                "loading.custom.components",
+                c.components.len(),
+                "give exactly six components (one per basis vector)",
+            ));
+        }
+        for (k, comp) in c.components.iter().enumerate() {
+            let ok = !comp.knots.is_empty()
+                && comp.knots.windows(2).all(|w| w[1][0] > w[0][0])
+                && comp.knots.iter().flatten().all(|v| v.is_finite());
+            if !ok {
+                return Err(self.bad(
+                    &format!("loading.custom.components[{k}].knots"),
+                    format!("{:?}", comp.knots),
+                    "need at least one [progress, value] pair, progress strictly increasing",
+                ));
+            }
+        }
+        if let Some(b) = c.basis {
+            let q = nalgebra::Matrix6::from_fn(|i, j| b[i][j]);
+            let err = (q * q.transpose() - nalgebra::Matrix6::identity())
+                .abs()
+                .max();
+            if err > 1e-9 {
+                return Err(self.bad(
+                    "loading.custom.basis",
+                    format!("error {err:.1e}"),
+                    "rows must be orthonormal in Mandel form",
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Checks a `[model]` table: the interaction ratio, the law (by the law
+/// itself) and the density (by the engine); the error names the key.
+pub fn check_model(path: &Path, m: &ModelConfig) -> Result<(), ConfigError> {
+    let c = Checker { path };
+    c.model(m)?;
+    c.engine_params(m, &EngineConfig::default())
+}
+
+/// The engine parameters of a config.
+pub fn engine_params(m: &ModelConfig, e: &EngineConfig) -> DemParams {
+    DemParams {
+        density: m.law.density(),
+        damping: e.damping,
+        safety: e.timestep_safety,
+        ..DemParams::default()
     }
 }
 
@@ -341,185 +484,29 @@ impl RunConfig {
         Ok(cfg)
     }
 
-    /// Check every value's range.
+    /// Check every value's range; the error names the key.
     pub fn validate(&self, path: &Path) -> Result<(), ConfigError> {
-        let bad = |key: &str, value: String, reason: &str| {
-            Err(ConfigError::Value {
-                path: path.to_path_buf(),
-                key: key.to_string(),
-                value,
-                reason: reason.to_string(),
-            })
-        };
+        let c = Checker { path };
         if self.version != CONFIG_VERSION {
-            return bad(
+            return Err(c.bad(
                 "version",
-                self.version.to_string(),
+                self.version,
                 "this pericell reads config version 1",
-            );
+            ));
         }
-        let p = &self.packing;
-        if p.file.is_none() {
-            if p.particles < 50 {
-                return bad(
-                    "packing.particles",
-                    p.particles.to_string(),
-                    "use at least 50",
-                );
-            }
-            if !(p.radius.is_finite() && p.radius > 0.0) {
-                return bad(
-                    "packing.radius",
-                    p.radius.to_string(),
-                    "must be positive (m)",
-                );
-            }
-            if !(0.0..=0.5).contains(&p.polydispersity) {
-                return bad(
-                    "packing.polydispersity",
-                    p.polydispersity.to_string(),
-                    "must be in [0, 0.5]",
-                );
-            }
-        }
-        let m = &self.model;
-        let pos = |key: &str, v: f64| -> Result<(), ConfigError> {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                bad(key, v.to_string(), "must be positive")
-            }
-        };
-        if !(m.interaction_ratio.is_finite() && m.interaction_ratio >= 1.0) {
-            return bad(
-                "model.interaction_ratio",
-                m.interaction_ratio.to_string(),
-                "must be ≥ 1",
-            );
-        }
-        pos("model.young_bond", m.young_bond)?;
-        pos("model.eps0", m.eps0)?;
-        pos("model.density", m.density)?;
-        if !(m.shear_ratio.is_finite() && m.shear_ratio >= 0.0) {
-            return bad(
-                "model.shear_ratio",
-                m.shear_ratio.to_string(),
-                "must be ≥ 0",
-            );
-        }
-        if !(m.epsf.is_finite() && m.epsf > m.eps0) {
-            return bad("model.epsf", m.epsf.to_string(), "must exceed model.eps0");
-        }
-        if !(m.cohesion.is_finite() && m.cohesion >= 0.0) {
-            return bad("model.cohesion", m.cohesion.to_string(), "must be ≥ 0 (Pa)");
-        }
-        if !(0.0..90.0).contains(&m.friction_angle) {
-            return bad(
-                "model.friction_angle",
-                m.friction_angle.to_string(),
-                "must be in [0, 90) degrees",
-            );
-        }
-        let l = &self.loading;
-        if !(l.final_strain.is_finite() && l.final_strain > 0.0 && l.final_strain < 0.5) {
-            return bad(
-                "loading.final_strain",
-                l.final_strain.to_string(),
-                "must be in (0, 0.5); its sign follows the preset",
-            );
-        }
-        if !(l.steps_per_unit_strain.is_finite() && l.steps_per_unit_strain >= 1e3) {
-            return bad(
-                "loading.steps_per_unit_strain",
-                l.steps_per_unit_strain.to_string(),
-                "must be at least 1000 (quasi-static runs need 10⁵–10⁷)",
-            );
-        }
-        if !(0.0..1.0).contains(&l.stop_fraction) {
-            return bad(
-                "loading.stop_fraction",
-                l.stop_fraction.to_string(),
-                "must be in [0, 1)",
-            );
-        }
-        if !l.orientation.is_finite() {
-            return bad(
-                "loading.orientation",
-                l.orientation.to_string(),
-                "must be finite",
-            );
-        }
-        let ax = l.rotation_axis;
-        if ax.iter().map(|v| v * v).sum::<f64>() <= 0.0 || ax.iter().any(|v| !v.is_finite()) {
-            return bad(
-                "loading.rotation_axis",
-                format!("{ax:?}"),
-                "must be a non-zero vector",
-            );
-        }
-        if !l.stress_angle.is_finite() {
-            return bad(
-                "loading.stress_angle",
-                l.stress_angle.to_string(),
-                "must be finite",
-            );
-        }
-        if l.preset == Preset::Custom {
-            let Some(c) = &l.custom else {
-                return bad(
-                    "loading.custom",
-                    "missing".into(),
-                    "preset \"custom\" needs a [loading.custom] table with six components",
-                );
-            };
-            if c.components.len() != 6 {
-                return bad(
-                    "loading.custom.components",
-                    c.components.len().to_string(),
-                    "give exactly six components (one per basis vector)",
-                );
-            }
-            for (k, comp) in c.components.iter().enumerate() {
-                let ok = !comp.knots.is_empty()
-                    && comp.knots.windows(2).all(|w| w[1][0] > w[0][0])
-                    && comp.knots.iter().flatten().all(|v| v.is_finite());
-                if !ok {
-                    return bad(
-                        &format!("loading.custom.components[{k}].knots"),
-                        format!("{:?}", comp.knots),
-                        "need at least one [progress, value] pair, progress strictly increasing",
-                    );
-                }
-            }
-            if let Some(b) = c.basis {
-                let q = nalgebra::Matrix6::from_fn(|i, j| b[i][j]);
-                let err = (q * q.transpose() - nalgebra::Matrix6::identity())
-                    .abs()
-                    .max();
-                if err > 1e-9 {
-                    return bad(
-                        "loading.custom.basis",
-                        format!("error {err:.1e}"),
-                        "rows must be orthonormal in Mandel form",
-                    );
-                }
-            }
-        }
-        let e = &self.engine;
-        if !(0.0..1.0).contains(&e.damping) {
-            return bad("engine.damping", e.damping.to_string(), "must be in [0, 1)");
-        }
-        if !(e.timestep_safety > 0.0 && e.timestep_safety <= 1.0) {
-            return bad(
-                "engine.timestep_safety",
-                e.timestep_safety.to_string(),
-                "must be in (0, 1]",
-            );
-        }
+        c.packing(&self.packing)?;
+        c.model(&self.model)?;
+        c.loading(&self.loading)?;
+        c.engine_params(&self.model, &self.engine)?;
         if self.output.every == 0 {
-            return bad("output.every", "0".into(), "must be at least 1");
+            return Err(c.bad("output.every", 0, "must be at least 1"));
         }
         Ok(())
+    }
+
+    /// The engine parameters of this config.
+    pub fn engine_params(&self) -> DemParams {
+        engine_params(&self.model, &self.engine)
     }
 }
 
@@ -535,10 +522,12 @@ mod tests {
     fn defaults_fill_everything_but_the_packing() {
         let c = parse("version = 1\n[packing]\nparticles = 500\n").unwrap();
         assert_eq!(c.model.interaction_ratio, 1.5);
+        assert_eq!(c.model.law.tag(), "damage-plastic");
         assert_eq!(c.loading.preset, Preset::UniaxialTension);
         assert_eq!(c.engine.damping, 0.8);
         assert!(c.output.vtk);
         assert_eq!(c.packing.particles, 500);
+        assert_eq!(c.engine_params().density, 2500.0);
     }
 
     #[test]
@@ -558,18 +547,26 @@ mod tests {
 
     #[test]
     fn unknown_keys_and_bad_values_name_the_key() {
-        let e = parse("version = 1\n[packing]\n[model]\nyoung = 3\n").unwrap_err();
-        assert!(e.to_string().contains("young"), "{e}");
-        let e = parse("version = 1\n[packing]\n[model]\nepsf = 1e-5\n").unwrap_err();
-        assert!(e.to_string().contains("model.epsf"), "{e}");
+        let cases = [
+            ("[model]\nyoung = 3\n", "young"),
+            ("[model]\nepsf = 1e-5\n", "model.epsf"),
+            ("[model]\nshear_ratio = -1\n", "model.shear_ratio"),
+            ("[model]\ndensity = 0\n", "model.density"),
+            (
+                "[model]\ninteraction_ratio = 0.5\n",
+                "model.interaction_ratio",
+            ),
+            ("[loading]\npreset = \"twist\"\n", "twist"),
+            ("[engine]\ntimestep_safety = 3\n", "engine.timestep_safety"),
+            ("[engine]\ndamping = 1\n", "engine.damping"),
+            ("[loading]\npreset = \"custom\"\n", "loading.custom"),
+        ];
+        for (extra, key) in cases {
+            let e = parse(&format!("version = 1\n[packing]\n{extra}")).unwrap_err();
+            assert!(e.to_string().contains(key), "{e} should name {key}");
+        }
         let e = parse("version = 2\n[packing]\n").unwrap_err();
         assert!(e.to_string().contains("version"), "{e}");
-        let e = parse("version = 1\n[packing]\n[loading]\npreset = \"twist\"\n").unwrap_err();
-        assert!(e.to_string().contains("twist"), "{e}");
-        let e = parse("version = 1\n[packing]\n[engine]\ntimestep_safety = 3\n").unwrap_err();
-        assert!(e.to_string().contains("engine.timestep_safety"), "{e}");
-        let e = parse("version = 1\n[packing]\n[loading]\npreset = \"custom\"\n").unwrap_err();
-        assert!(e.to_string().contains("loading.custom"), "{e}");
         let e = parse("version = 1\n").unwrap_err();
         assert!(e.to_string().contains("packing"), "{e}");
     }

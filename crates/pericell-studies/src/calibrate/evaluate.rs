@@ -1,0 +1,525 @@
+//! The calibration's state and its one expensive operation: an
+//! *evaluation* — a batch of cell runs at one parameter set, run as a sweep
+//! in `DIR/runs/eNNN-<stage>/`, known cells taken from the memo, the record
+//! appended to `DIR/evaluations.jsonl`; on `--resume` the log replays it.
+
+use super::summary::{Limit, StageSummary};
+use super::{
+    CellKind, CellResult, EvaluationRecord, MicroParameters, Quantity, Responses, TargetsFile,
+};
+use crate::error::{create_dir, invalid, io_err, RunError};
+use crate::experiment::{
+    EngineConfig, LoadingConfig, OutputConfig, PackingConfig, Preset, RunConfig, RunSummary,
+    StopReason, CONFIG_VERSION,
+};
+use crate::sweep::{drive_curve, run_sweep, SweepMember, SweepOptions};
+use pericell_core::{generate::CompactionParams, generate_packing, Packing, PackingSpec};
+use pericell_io::{read_spherepack, write_json, write_spherepack};
+use std::collections::HashMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// The state of one calibration.
+pub(super) struct Calibrator<'a> {
+    pub t: &'a TargetsFile,
+    /// The calibration folder.
+    pub dir: PathBuf,
+    /// Seed, file (relative to `dir`) and cell edge of each packing.
+    pub packings: Vec<(u64, PathBuf, f64)>,
+    logged: Vec<EvaluationRecord>,
+    log: std::fs::File,
+    memo: HashMap<String, CellResult>,
+    /// Every evaluation of this invocation, replayed or new, in order.
+    pub history: Vec<EvaluationRecord>,
+    index: usize,
+    interrupt_after: Option<usize>,
+    /// Targets found unreachable (left out of the misfit).
+    pub infeasible: Vec<Quantity>,
+    /// Limits found so far.
+    pub limits: Vec<Limit>,
+    /// Stages finished so far.
+    pub stages: Vec<StageSummary>,
+    /// Evaluations the inelastic stages used of `max_evaluations`.
+    pub used: usize,
+    /// How the calibration's sweeps run.
+    pub sweep: SweepOptions,
+    pub progress: &'a mut (dyn FnMut(&str) + Send),
+}
+
+impl<'a> Calibrator<'a> {
+    /// A calibration of `t` in `dir` (created), its log opened (replayed
+    /// when `resume`) and its packings generated or read back.
+    pub fn open(
+        t: &'a TargetsFile,
+        dir: &Path,
+        resume: bool,
+        interrupt_after: Option<usize>,
+        progress: &'a mut (dyn FnMut(&str) + Send),
+    ) -> Result<(Self, Vec<Packing>), RunError> {
+        create_dir(dir)?;
+        let (logged, log) = open_log(t, dir, resume)?;
+        let pk = packings(t, dir, progress)?;
+        let mut memo = HashMap::new();
+        for (k, c) in logged.iter().flat_map(|r| &r.runs) {
+            memo.insert(k.clone(), c.clone());
+        }
+        let cal = Self {
+            t,
+            dir: dir.to_path_buf(),
+            packings: pk
+                .iter()
+                .map(|(s, f, p)| (*s, f.clone(), p.cell().volume().cbrt()))
+                .collect(),
+            logged,
+            log,
+            memo,
+            history: Vec::new(),
+            index: 0,
+            interrupt_after,
+            infeasible: Vec::new(),
+            limits: Vec::new(),
+            stages: Vec::new(),
+            used: 0,
+            sweep: SweepOptions::default(),
+            progress,
+        };
+        Ok((cal, pk.into_iter().map(|p| p.2).collect()))
+    }
+
+    /// Target value, tolerance and weight of `q`, if it is a target.
+    pub fn target(&self, q: Quantity) -> Option<(f64, f64, f64)> {
+        let t = &self.t.targets;
+        match q {
+            Quantity::Tensile => Some(t.tensile_strength),
+            Quantity::Softening => t
+                .fracture_energy
+                .or(t.softening_strain.map(|s| s.as_target())),
+            Quantity::Compressive => Some(t.compressive_strength),
+            Quantity::Biaxial => t.biaxial_ratio,
+        }
+        .map(|g| (g.value, g.tolerance, g.weight))
+    }
+
+    /// The response to `q` in `r`.
+    pub fn response(r: &Responses, q: Quantity) -> Option<f64> {
+        match q {
+            Quantity::Tensile => r.tensile_strength,
+            Quantity::Softening => r.fracture_energy.or(r.softening_strain),
+            Quantity::Compressive => r.compressive_strength,
+            Quantity::Biaxial => r.biaxial_ratio,
+        }
+    }
+
+    /// The targets still in the misfit.
+    pub fn active(&self) -> Vec<Quantity> {
+        [
+            Quantity::Tensile,
+            Quantity::Softening,
+            Quantity::Compressive,
+            Quantity::Biaxial,
+        ]
+        .into_iter()
+        .filter(|q| self.target(*q).is_some() && !self.infeasible.contains(q))
+        .collect()
+    }
+
+    /// Misfit over the targets `of` measured by `r`, and whether they are
+    /// all within tolerance.
+    pub fn misfit(&self, r: &Responses, of: &[Quantity]) -> (f64, bool) {
+        let mut m = 0.0;
+        let mut ok = true;
+        for q in of {
+            let (v, tol, w) = self.target(*q).expect("active target");
+            match Self::response(r, *q) {
+                Some(y) if y.is_finite() => {
+                    let e = (y - v) / v;
+                    m += w * (e / tol).powi(2);
+                    ok &= e.abs() <= tol;
+                }
+                _ => {
+                    m += 1e6;
+                    ok = false;
+                }
+            }
+        }
+        (m, ok)
+    }
+
+    /// The fraction of the peak the softening target is measured at.
+    pub fn softening_fraction(&self) -> f64 {
+        self.t.targets.softening_strain.map_or(0.1, |s| s.fraction)
+    }
+
+    /// Evaluations left of the budget, at most `cap`.
+    pub fn budget(&self, cap: usize) -> usize {
+        cap.min(self.t.calibration.max_evaluations.saturating_sub(self.used))
+    }
+
+    /// The run config of one cell. Its packing file is relative to a sweep
+    /// folder `up` levels below the calibration folder.
+    pub fn cell_config(
+        &self,
+        p: &MicroParameters,
+        kind: CellKind,
+        seed: u64,
+        angle: f64,
+        up: usize,
+    ) -> RunConfig {
+        let file = &self
+            .packings
+            .iter()
+            .find(|(s, _, _)| *s == seed)
+            .expect("packing of a seed")
+            .1;
+        let e = self.t.targets.young.value;
+        let fc = self.t.targets.compressive_strength.value;
+        let ft = self.t.targets.tensile_strength.value;
+        let (preset, final_strain, stop, every) = match kind {
+            CellKind::Tension => (
+                Preset::UniaxialTension,
+                60.0 * ft / e,
+                self.softening_fraction().min(0.1),
+                20,
+            ),
+            CellKind::Compression => (Preset::UniaxialCompression, 10.0 * fc / e, 0.8, 50),
+            CellKind::Biaxial => (Preset::Biaxial, 4.0 * fc / e, 0.9, 50),
+        };
+        let mut model = self.t.model.model.clone();
+        model.law = model.law.with_micro(p);
+        RunConfig {
+            version: CONFIG_VERSION,
+            packing: PackingConfig {
+                file: Some((0..up).fold(PathBuf::new(), |a, _| a.join("..")).join(file)),
+                particles: self.t.particles(),
+                seed,
+                radius: self.t.model.radius,
+                polydispersity: self.t.model.polydispersity,
+            },
+            model,
+            loading: LoadingConfig {
+                preset,
+                orientation: angle,
+                final_strain,
+                steps_per_unit_strain: self.t.calibration.steps_per_unit_strain,
+                stop_fraction: stop,
+                ..LoadingConfig::default()
+            },
+            engine: EngineConfig::default(),
+            output: OutputConfig {
+                every,
+                vtk: false,
+                plot: false,
+            },
+        }
+    }
+
+    /// The memo key of a cell.
+    pub fn key(p: &MicroParameters, kind: CellKind, seed: u64, angle: f64) -> String {
+        format!(
+            "{}|s{seed}|a{angle:?}|Eb{:?}|Gb{:?}|e0{:?}|ef{:?}|c0{:?}|phi{:?}",
+            kind.name(),
+            p.young_bond,
+            p.shear_bond,
+            p.eps0,
+            p.epsf,
+            p.cohesion,
+            p.friction_angle
+        )
+    }
+
+    /// A finished member as a [`CellResult`] (`dir` relative to the
+    /// calibration folder).
+    fn cell_result(
+        &self,
+        (kind, seed, angle): (CellKind, u64, f64),
+        dir: &Path,
+        s: &RunSummary,
+    ) -> Result<CellResult, RunError> {
+        let edge = self
+            .packings
+            .iter()
+            .find(|(k, _, _)| *k == seed)
+            .map_or(0.0, |p| p.2);
+        let softening_strain = if kind == CellKind::Tension {
+            let rows = pericell_io::read_series(dir.join("series.csv"))?;
+            let curve = drive_curve(&rows);
+            Some(
+                super::strain_at_fraction(&curve, self.softening_fraction())
+                    .unwrap_or_else(|| curve.last().map_or(0.0, |c| c.0)),
+            )
+        } else {
+            None
+        };
+        let peak = if kind == CellKind::Biaxial {
+            s.peak_stress / std::f64::consts::SQRT_2
+        } else {
+            s.peak_stress
+        };
+        Ok(CellResult {
+            kind,
+            seed,
+            orientation: angle,
+            dir: dir.strip_prefix(&self.dir).unwrap_or(dir).to_path_buf(),
+            peak_stress: peak,
+            reached_peak: s.stop == StopReason::PostPeak,
+            fracture_energy: s.dissipated_energy_density * edge,
+            softening_strain,
+            summary: s.clone(),
+        })
+    }
+
+    /// The logged record of evaluation `index`, if it asks for the same
+    /// cells (an error if the log holds another request).
+    fn replay(
+        &self,
+        index: usize,
+        stage: &str,
+        keys: &[String],
+    ) -> Result<Option<EvaluationRecord>, RunError> {
+        let Some(rec) = self.logged.get(index) else {
+            return Ok(None);
+        };
+        let same = rec.stage == stage
+            && rec.runs.len() == keys.len()
+            && rec.runs.iter().zip(keys).all(|((k, _), key)| k == key);
+        if !same {
+            return Err(invalid(format!(
+                "evaluation {index} of the log in `{}` differs from what this calibration asks \
+                 for (the targets or the program changed); use another output folder",
+                self.dir.display()
+            )));
+        }
+        Ok(Some(rec.clone()))
+    }
+
+    /// Runs the cells of `cells` at `p` not in the memo (each once) as a
+    /// sweep in `batch`, adding their results to the memo; returns how many
+    /// ran.
+    fn run_missing(
+        &mut self,
+        p: &MicroParameters,
+        cells: &[(CellKind, u64, f64)],
+        keys: &[String],
+        batch: &Path,
+    ) -> Result<usize, RunError> {
+        let mut members = Vec::new();
+        let mut todo: Vec<((CellKind, u64, f64), &String)> = Vec::new();
+        for (&cell, key) in cells.iter().zip(keys) {
+            if !self.memo.contains_key(key) && !todo.iter().any(|t| t.1 == key) {
+                let (kind, seed, angle) = cell;
+                members.push(SweepMember {
+                    name: format!(
+                        "{}-s{seed}-{}",
+                        kind.name(),
+                        crate::studies::angle_member(angle)
+                    ),
+                    config: self.cell_config(p, kind, seed, angle, 2),
+                });
+                todo.push((cell, key));
+            }
+        }
+        if members.is_empty() {
+            return Ok(0);
+        }
+        let sweep = run_sweep(&members, batch, &self.sweep, &mut |_| {})?;
+        // The sweep returns its members in the order given.
+        for (m, (cell, key)) in sweep.members.into_iter().zip(todo) {
+            let s = m.outcome?;
+            let r = self.cell_result(cell, &m.dir, &s)?;
+            self.memo.insert(key.clone(), r);
+        }
+        Ok(members.len())
+    }
+
+    /// One evaluation: the cells `cells` at `p`, known ones from the memo,
+    /// the rest run in parallel; logged.
+    pub fn evaluate(
+        &mut self,
+        stage: &str,
+        p: &MicroParameters,
+        cells: &[(CellKind, u64, f64)],
+    ) -> Result<(EvaluationRecord, Vec<CellResult>), RunError> {
+        let t0 = Instant::now();
+        let index = self.index;
+        self.index += 1;
+        let keys: Vec<String> = cells.iter().map(|c| Self::key(p, c.0, c.1, c.2)).collect();
+        if let Some(rec) = self.replay(index, stage, &keys)? {
+            let res = rec.runs.iter().map(|r| r.1.clone()).collect();
+            self.history.push(rec.clone());
+            return Ok((rec, res));
+        }
+        let batch = self.dir.join("runs").join(format!("e{index:03}-{stage}"));
+        let unknown = keys.iter().filter(|k| !self.memo.contains_key(*k)).count();
+        (self.progress)(&format!(
+            "evaluation {index} ({stage}): {unknown} cell runs{}",
+            if unknown == 0 { " (known)" } else { "" }
+        ));
+        let new_runs = self.run_missing(p, cells, &keys, &batch)?;
+        let results: Vec<CellResult> = keys.iter().map(|k| self.memo[k].clone()).collect();
+        let responses = super::responses_of(&results, self.t.targets.fracture_energy.is_some());
+        let measured: Vec<Quantity> = self
+            .active()
+            .into_iter()
+            .filter(|q| Self::response(&responses, *q).is_some())
+            .collect();
+        let (misfit, within) = self.misfit(&responses, &measured);
+        let rec = EvaluationRecord {
+            index,
+            stage: stage.to_string(),
+            parameters: *p,
+            runs: keys.into_iter().zip(results.iter().cloned()).collect(),
+            responses,
+            misfit,
+            within_tolerance: within,
+            new_runs,
+            seconds: t0.elapsed().as_secs_f64(),
+        };
+        self.log_record(&rec)?;
+        if self.interrupt_after.is_some_and(|n| self.index >= n) {
+            return Err(RunError::Interrupted { after: self.index });
+        }
+        Ok((rec, results))
+    }
+
+    fn log_record(&mut self, rec: &EvaluationRecord) -> Result<(), RunError> {
+        tracing::info!(
+            index = rec.index,
+            stage = rec.stage.as_str(),
+            misfit = rec.misfit,
+            "evaluation"
+        );
+        let line = serde_json::to_string(rec).map_err(|e| invalid(e.to_string()))?;
+        let path = self.dir.join("evaluations.jsonl");
+        writeln!(self.log, "{line}").map_err(io_err("write", &path))?;
+        self.log.flush().map_err(io_err("write", &path))?;
+        self.history.push(rec.clone());
+        Ok(())
+    }
+}
+
+/// The evaluation log of `dir`: the records a previous, interrupted run
+/// left (refused without `resume`, or for other targets), cut after the
+/// last whole line, and the log opened for appending.
+fn open_log(
+    targets: &TargetsFile,
+    dir: &Path,
+    resume: bool,
+) -> Result<(Vec<EvaluationRecord>, std::fs::File), RunError> {
+    let log_path = dir.join("evaluations.jsonl");
+    let input_path = dir.join("targets.json");
+    let mut logged = Vec::new();
+    if log_path.is_file() || input_path.is_file() {
+        if !resume {
+            return Err(invalid(format!(
+                "`{}` holds a calibration; pass --resume to continue it or use another folder",
+                dir.display()
+            )));
+        }
+        if input_path.is_file() {
+            check_same_targets(targets, &input_path, dir)?;
+        }
+        if log_path.is_file() {
+            logged = read_log(&log_path)?;
+        }
+    }
+    write_json(&input_path, targets)?;
+    let log = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&log_path)
+        .map_err(io_err("open", &log_path))?;
+    Ok((logged, log))
+}
+
+/// Refuses to resume a calibration of other targets, naming what changed.
+fn check_same_targets(targets: &TargetsFile, input: &Path, dir: &Path) -> Result<(), RunError> {
+    let text = std::fs::read_to_string(input).map_err(io_err("read", input))?;
+    let before: TargetsFile = serde_json::from_str(&text).map_err(|e| RunError::Parse {
+        path: input.to_path_buf(),
+        reason: e.to_string(),
+    })?;
+    if &before == targets {
+        return Ok(());
+    }
+    let (a, b) = (
+        serde_json::to_value(&before).unwrap_or_default(),
+        serde_json::to_value(targets).unwrap_or_default(),
+    );
+    let changed: Vec<String> = ["targets", "model", "calibration"]
+        .into_iter()
+        .flat_map(|t| {
+            let (x, y) = (&a[t], &b[t]);
+            let keys: std::collections::BTreeSet<&String> = x
+                .as_object()
+                .into_iter()
+                .chain(y.as_object())
+                .flat_map(|m| m.keys())
+                .collect();
+            keys.into_iter()
+                .filter(|k| x[k.as_str()] != y[k.as_str()])
+                .map(|k| format!("{t}.{k}"))
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    Err(invalid(format!(
+        "`{}` was calibrated with another targets file ({} changed); use another output folder",
+        dir.display(),
+        if changed.is_empty() {
+            "the version".to_string()
+        } else {
+            changed.join(", ")
+        }
+    )))
+}
+
+/// The whole lines of a log; a line cut by an interruption ends it, and the
+/// file is rewritten without it.
+fn read_log(path: &Path) -> Result<Vec<EvaluationRecord>, RunError> {
+    let text = std::fs::read_to_string(path).map_err(io_err("read", path))?;
+    let mut logged = Vec::new();
+    for line in text.lines() {
+        match serde_json::from_str::<EvaluationRecord>(line) {
+            Ok(r) if r.index == logged.len() => logged.push(r),
+            _ => break,
+        }
+    }
+    let mut keep = String::new();
+    for r in &logged {
+        keep.push_str(&serde_json::to_string(r).map_err(|e| invalid(e.to_string()))?);
+        keep.push('\n');
+    }
+    pericell_io::write_text_atomic(path, &keep)?;
+    Ok(logged)
+}
+
+/// Generate (or read back) the packings of the seeds: seed, file (relative
+/// to `dir`) and packing.
+fn packings(
+    t: &TargetsFile,
+    dir: &Path,
+    progress: &mut (dyn FnMut(&str) + Send),
+) -> Result<Vec<(u64, PathBuf, Packing)>, RunError> {
+    create_dir(&dir.join("packings"))?;
+    let mut out = Vec::new();
+    for &seed in &t.model.seeds {
+        let rel = Path::new("packings").join(format!("seed-{seed}.txt"));
+        let f = dir.join(&rel);
+        let p = if f.is_file() {
+            read_spherepack(&f)?
+        } else {
+            progress(&format!("packing seed {seed}: {} particles", t.particles()));
+            let spec = PackingSpec {
+                particles: t.particles(),
+                radius: t.model.radius,
+                polydispersity: t.model.polydispersity,
+                seed,
+            };
+            let p = generate_packing(&spec, &CompactionParams::default(), &mut |_| {})?.0;
+            write_spherepack(&f, &p)?;
+            p
+        };
+        out.push((seed, rel, p));
+    }
+    Ok(out)
+}

@@ -1,0 +1,281 @@
+//! One cell simulation: packing → bonds → engine → rotated cell → mixed
+//! control along the path until a stopping rule fires. What it writes is
+//! up to its [observers](super::observe); the summary is always written.
+
+use super::{
+    config::RunConfig,
+    observe::{standard_observers, EngineView, Observer},
+    path::{drive_of, path_of},
+    summary::{RunStats, RunSummary, StopReason},
+};
+use crate::{
+    error::{create_dir, RunError},
+    model::{LawFamily, WithLaw},
+};
+use pericell_core::{
+    cell::rotation,
+    control::{ControlParams, MixedControl},
+    dem::{elastic::affine_stiffness, Engine, StepReport},
+    generate::CompactionParams,
+    generate_packing,
+    law::BondLaw,
+    tensor::{strain_to_voigt, voigt_to_strain, Voigt6},
+    BondNetwork, Packing, PackingSpec, Vec3,
+};
+use pericell_io::{read_spherepack, write_json, SeriesRow};
+use std::path::Path;
+use std::time::Instant;
+
+/// Progress of a run, for display.
+#[derive(Debug, Clone, Copy)]
+pub struct RunProgress {
+    /// Steps done.
+    pub step: u64,
+    /// Driving strain reached over its final value.
+    pub fraction: f64,
+    /// Driving strain.
+    pub strain: f64,
+    /// Driving stress (Pa), positive along the drive.
+    pub stress: f64,
+    /// Peak so far (Pa).
+    pub peak: f64,
+}
+
+/// The packing of a config: read or generated.
+pub fn load_packing(cfg: &RunConfig) -> Result<Packing, RunError> {
+    let p = &cfg.packing;
+    let packing = match &p.file {
+        Some(f) => read_spherepack(f)?,
+        None => {
+            let spec = PackingSpec {
+                particles: p.particles,
+                radius: p.radius,
+                polydispersity: p.polydispersity,
+                seed: p.seed,
+            };
+            generate_packing(&spec, &CompactionParams::default(), &mut |_| {})?.0
+        }
+    };
+    tracing::info!(
+        particles = packing.len(),
+        packing_fraction = packing.packing_fraction(),
+        "packing"
+    );
+    Ok(packing)
+}
+
+/// Runs `cfg` into `out` (created if needed) with the outputs its
+/// `[output]` asks for, and writes `out/summary.json`. The whole run goes
+/// on a thread of the rayon pool, so its steps' passes do not hand work
+/// over to the pool from outside at every step.
+///
+/// ```no_run
+/// use pericell_studies::experiment::{run_simulation, RunConfig};
+/// let cfg = RunConfig::load("examples/tension.toml".as_ref())?;
+/// let summary = run_simulation(&cfg, "out/tension".as_ref(), &mut |_| {})?;
+/// println!("peak {:.4} MPa", summary.peak_stress / 1e6);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+pub fn run_simulation(
+    cfg: &RunConfig,
+    out: &Path,
+    progress: &mut (dyn FnMut(&RunProgress) + Send),
+) -> Result<RunSummary, RunError> {
+    create_dir(out)?;
+    let mut observers = standard_observers(cfg, out)?;
+    let summary = run_observed(cfg, &mut observers, progress)?;
+    write_json(out.join("summary.json"), &summary)?;
+    Ok(summary)
+}
+
+/// Runs `cfg`, handing its rows, peaks and end to `observers`; the
+/// summary lists the files the observers wrote (nothing else is written).
+pub fn run_observed(
+    cfg: &RunConfig,
+    observers: &mut [Box<dyn Observer>],
+    progress: &mut (dyn FnMut(&RunProgress) + Send),
+) -> Result<RunSummary, RunError> {
+    pericell_core::dem::on_pool(|| {
+        cfg.model.law.with(Simulation {
+            cfg,
+            observers,
+            progress,
+        })
+    })
+}
+
+/// A run waiting for its law.
+struct Simulation<'a> {
+    cfg: &'a RunConfig,
+    observers: &'a mut [Box<dyn Observer>],
+    progress: &'a mut (dyn FnMut(&RunProgress) + Send),
+}
+
+impl WithLaw for Simulation<'_> {
+    type Output = Result<RunSummary, RunError>;
+    fn run<F: LawFamily>(self, p: &F::Params) -> Self::Output {
+        let law = F::law(p).map_err(|e| RunError::InvalidStudy {
+            reason: format!("model.{}: {}", e.key, e.reason),
+        })?;
+        simulate(self.cfg, law, self.observers, self.progress)
+    }
+}
+
+/// The engine of `cfg` on `packing`, rotated to the configured
+/// orientation, the affine stiffness of the rotated cell (the controller's
+/// start) and the number of bonds.
+fn build_engine<L: BondLaw>(
+    cfg: &RunConfig,
+    packing: &Packing,
+    law: L,
+) -> Result<(Engine<L>, Voigt6, usize), RunError> {
+    let network = BondNetwork::build(packing, cfg.model.interaction_ratio)?;
+    let (eb, gb) = law.moduli();
+    let mut engine = Engine::new(packing, &network, law, cfg.engine_params())?;
+    let l = &cfg.loading;
+    let r = rotation(&Vec3::from(l.rotation_axis), l.orientation.to_radians());
+    engine.rotate(&r)?;
+    let c0 = affine_stiffness(&packing.rotated(&r)?, &network, eb, gb);
+    tracing::info!(bonds = network.bonds.len(), dt = engine.dt(), "engine");
+    Ok((engine, c0, network.bonds.len()))
+}
+
+/// The row of `rep` at progress `t`.
+fn row_of(rep: &StepReport, t: f64, strain: &[f64; 6], drive: (f64, f64)) -> SeriesRow {
+    let e = &rep.energies;
+    SeriesRow {
+        step: rep.step,
+        progress: t,
+        strain: *strain,
+        stress: rep.stress_voigt,
+        drive_strain: drive.0,
+        drive_stress: drive.1,
+        intact: rep.counts.intact,
+        damaged: rep.counts.damaged,
+        broken: rep.counts.broken,
+        external_work: e.external_work,
+        stored: e.stored,
+        damage_dissipation: e.damage,
+        plastic_work: e.plastic,
+        damping_work: e.damping,
+        kinetic: e.kinetic,
+        balance_error: e.balance_error(),
+        unbalanced: rep.unbalanced,
+        dt: rep.dt,
+        time: rep.step as f64 * rep.dt,
+    }
+}
+
+fn simulate<L: BondLaw>(
+    cfg: &RunConfig,
+    law: L,
+    observers: &mut [Box<dyn Observer>],
+    progress: &mut (dyn FnMut(&RunProgress) + Send),
+) -> Result<RunSummary, RunError> {
+    let t0 = Instant::now();
+    let packing = load_packing(cfg)?;
+    let (mut engine, c0, bonds) = build_engine(cfg, &packing, law)?;
+    let path = path_of(cfg);
+    let (drive, slope) = drive_of(&path, cfg.loading.preset);
+    let mut ctrl = MixedControl::new(path, &c0, ControlParams::default());
+    let radii = packing.radii().to_vec();
+    let l = &cfg.loading;
+    let every = cfg.output.every as u64;
+    let dt_progress = 1.0 / l.steps_per_unit_strain;
+    let (mut t, mut strain, mut stress) = (0.0, [0.0; 6], [0.0; 6]);
+    let mut stats = RunStats::default();
+    let mut peak_step = 0u64;
+    let (rep, stop) = loop {
+        let de = ctrl.increment(t, t + dt_progress, &strain, &stress);
+        let rep = engine.step(&voigt_to_strain(&de))?;
+        t += dt_progress;
+        strain = strain_to_voigt(&rep.strain_after);
+        stress = rep.stress_voigt;
+        let (a, b) = ctrl.components(&strain, &stress);
+        let (drive_strain, drive_stress) = (a[drive] / slope, b[drive] * slope);
+        let lateral = (0..6)
+            .filter(|&k| !ctrl.target(k, t).1)
+            .map(|k| (b[k] - ctrl.target(k, t).0).abs())
+            .fold(0.0, f64::max);
+        let (raised, post_peak) = stats.update(drive_strain, drive_stress, lateral);
+        if raised && rep.step >= peak_step + every {
+            let view = EngineView {
+                engine: &engine,
+                radii: &radii,
+            };
+            for o in observers.iter_mut() {
+                o.peak(&view)?;
+            }
+            peak_step = rep.step;
+        }
+        let reason = if t >= l.final_strain - 0.5 * dt_progress {
+            Some(StopReason::FinalStrain)
+        } else if l.stop_fraction > 0.0 && post_peak && drive_stress <= l.stop_fraction * stats.peak
+        {
+            Some(StopReason::PostPeak)
+        } else if rep.step >= l.max_steps as u64 {
+            Some(StopReason::MaxSteps)
+        } else {
+            None
+        };
+        if rep.step % every == 0 || reason.is_some() {
+            let row = row_of(&rep, t, &strain, (drive_strain, drive_stress));
+            for o in observers.iter_mut() {
+                o.row(&row)?;
+            }
+            stats.curve.push((drive_strain, drive_stress));
+            progress(&RunProgress {
+                step: rep.step,
+                fraction: t / l.final_strain,
+                strain: drive_strain,
+                stress: drive_stress,
+                peak: stats.peak,
+            });
+        }
+        if let Some(r) = reason {
+            break (rep, r);
+        }
+    };
+    tracing::info!(
+        steps = rep.step,
+        stop = stop.name(),
+        peak = stats.peak,
+        "run ended"
+    );
+    let e = rep.energies;
+    let volume = packing.cell().volume();
+    let mut summary = RunSummary {
+        preset: l.preset,
+        orientation: l.orientation,
+        rotation_axis: l.rotation_axis,
+        particles: packing.len(),
+        bonds,
+        peak_stress: stats.peak,
+        peak_strain: stats.peak_strain,
+        strain_at_50_post_peak: stats.at50,
+        strain_at_20_post_peak: stats.at20,
+        dissipated_energy_density: (e.damage + e.plastic) / volume,
+        damping_energy_density: e.damping / volume,
+        external_work_density: e.external_work / volume,
+        energy_balance_error: e.balance_error(),
+        max_lateral_before_peak: stats.relative(stats.lateral_before),
+        max_lateral_after_peak: stats.relative(stats.lateral_after),
+        initial_modulus: stats.initial_modulus(),
+        steps: rep.step,
+        dt: rep.dt,
+        stop,
+        seconds: 0.0,
+        broken_bonds: rep.counts.broken,
+        files: Vec::new(),
+    };
+    let view = EngineView {
+        engine: &engine,
+        radii: &radii,
+    };
+    for o in observers.iter_mut() {
+        let files = o.finish(&view, &summary)?;
+        summary.files.extend(files);
+    }
+    summary.seconds = t0.elapsed().as_secs_f64();
+    Ok(summary)
+}

@@ -1,0 +1,131 @@
+//! `law = "damage-plastic"` (the default): the paper's bond law, Fig. 3 —
+//! bilinear tensile damage and Mohr–Coulomb shear plasticity with damaged
+//! cohesion ([`DamagePlasticLaw`]).
+
+use super::{LawFamily, MicroParameters, ParamError};
+use pericell_core::{law::DamagePlasticLaw, CoreError};
+use serde::{Deserialize, Serialize};
+
+/// The family.
+#[derive(Debug, Clone, Copy)]
+pub struct DamagePlastic;
+
+/// Its `[model]` keys.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DamagePlasticParams {
+    /// Bond normal modulus E_b (Pa). Default 30e9.
+    #[serde(default = "d_young")]
+    pub young_bond: f64,
+    /// Shear ratio α = G_b/E_b. Default 0.2.
+    #[serde(default = "d_alpha")]
+    pub shear_ratio: f64,
+    /// Elastic limit tensile strain ε0. Default 1e-4.
+    #[serde(default = "d_eps0")]
+    pub eps0: f64,
+    /// Tensile strain at full damage εf > ε0. Default 1e-3.
+    #[serde(default = "d_epsf")]
+    pub epsf: f64,
+    /// Initial shear cohesion c0 (Pa). Default 5e6.
+    #[serde(default = "d_c0")]
+    pub cohesion: f64,
+    /// Friction angle φ (degrees). Default 30.
+    #[serde(default = "d_phi")]
+    pub friction_angle: f64,
+    /// Particle density (kg/m³); may be scaled, runs are quasi-static.
+    /// Default 2500.
+    #[serde(default = "d_density")]
+    pub density: f64,
+}
+
+fn d_young() -> f64 {
+    30e9
+}
+fn d_alpha() -> f64 {
+    0.2
+}
+fn d_eps0() -> f64 {
+    1e-4
+}
+fn d_epsf() -> f64 {
+    1e-3
+}
+fn d_c0() -> f64 {
+    5e6
+}
+fn d_phi() -> f64 {
+    30.0
+}
+fn d_density() -> f64 {
+    2500.0
+}
+
+impl LawFamily for DamagePlastic {
+    const TAG: &'static str = "damage-plastic";
+    const CALIBRATED: &'static [&'static str] =
+        &["young_bond", "shear_ratio", "eps0", "epsf", "cohesion"];
+    type Params = DamagePlasticParams;
+    type Law = DamagePlasticLaw;
+
+    fn law(p: &DamagePlasticParams) -> Result<DamagePlasticLaw, ParamError> {
+        let law = DamagePlasticLaw {
+            young: p.young_bond,
+            shear: p.shear_ratio * p.young_bond,
+            eps0: p.eps0,
+            epsf: p.epsf,
+            cohesion: p.cohesion,
+            friction_angle: p.friction_angle.to_radians(),
+        };
+        law.validate().map_err(|e| match e {
+            CoreError::InvalidParameter { name, reason, .. } => {
+                let (key, value) = match name {
+                    "young_bond" => ("young_bond", p.young_bond),
+                    "shear_bond" => ("shear_ratio", p.shear_ratio),
+                    "eps0" => ("eps0", p.eps0),
+                    "epsf" => ("epsf", p.epsf),
+                    "cohesion" => ("cohesion", p.cohesion),
+                    _ => ("friction_angle", p.friction_angle),
+                };
+                ParamError {
+                    key: key.into(),
+                    value,
+                    reason: reason.into(),
+                }
+            }
+            other => ParamError {
+                key: "law".into(),
+                value: f64::NAN,
+                reason: other.to_string(),
+            },
+        })?;
+        Ok(law)
+    }
+
+    fn density(p: &DamagePlasticParams) -> f64 {
+        p.density
+    }
+
+    fn micro(p: &DamagePlasticParams) -> MicroParameters {
+        MicroParameters {
+            young_bond: p.young_bond,
+            shear_bond: p.shear_ratio * p.young_bond,
+            eps0: p.eps0,
+            epsf: p.epsf,
+            cohesion: p.cohesion,
+            friction_angle: p.friction_angle,
+            shear_ratio: p.shear_ratio,
+        }
+    }
+
+    fn with_micro(p: &DamagePlasticParams, m: &MicroParameters) -> DamagePlasticParams {
+        DamagePlasticParams {
+            young_bond: m.young_bond,
+            shear_ratio: m.shear_ratio,
+            eps0: m.eps0,
+            epsf: m.epsf,
+            cohesion: m.cohesion,
+            friction_angle: m.friction_angle,
+            density: p.density,
+        }
+    }
+}

@@ -1,0 +1,247 @@
+//! `[model]`: the interaction ratio and the bond law, chosen by its `law`
+//! tag. Each law family lives in its own file and owns its parameters
+//! (names, units, defaults, unknown keys refused), builds its core law
+//! (which validates them; errors are mapped back to the `[model]` key) and
+//! tells the calibration how its parameters map onto the common
+//! micro-parameters.
+//!
+//! **Adding a law**: write `model/<family>.rs` with a type implementing
+//! [`LawFamily`] (and the law itself in `pericell-core`), then add one line
+//! to the [`law_families!`] list below.
+
+pub mod damage_plastic;
+
+use crate::params::INTERACTION_RATIO;
+use pericell_core::law::BondLaw;
+use serde::{de::DeserializeOwned, Deserialize, Deserializer, Serialize, Serializer};
+use std::fmt::Debug;
+
+/// The six micro-parameters in the calibration's common terms (and the
+/// shear ratio α = G_b/E_b).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct MicroParameters {
+    /// Bond normal modulus E_b (Pa).
+    pub young_bond: f64,
+    /// Bond shear modulus G_b (Pa).
+    pub shear_bond: f64,
+    /// Elastic-limit tensile strain ε0.
+    pub eps0: f64,
+    /// Tensile strain at full damage εf.
+    pub epsf: f64,
+    /// Initial cohesion c0 (Pa).
+    pub cohesion: f64,
+    /// Friction angle φ (degrees).
+    pub friction_angle: f64,
+    /// α = G_b / E_b.
+    pub shear_ratio: f64,
+}
+
+/// A law parameter the law refused: its `[model]` key and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParamError {
+    /// Key in `[model]`.
+    pub key: String,
+    /// The value as written.
+    pub value: f64,
+    /// What is wrong and what to do.
+    pub reason: String,
+}
+
+/// A family of bond laws as the configs see it.
+pub trait LawFamily {
+    /// The `[model] law` tag.
+    const TAG: &'static str;
+    /// Keys the calibration fits (a targets file may not set them).
+    const CALIBRATED: &'static [&'static str];
+    /// Its `[model]` parameters: serde, with a default per key and unknown
+    /// keys refused.
+    type Params: Serialize + DeserializeOwned + Clone + PartialEq + Debug + Send + Sync;
+    /// The core law.
+    type Law: BondLaw + 'static;
+    /// The law of `p`, validated by the law itself.
+    fn law(p: &Self::Params) -> Result<Self::Law, ParamError>;
+    /// Particle density (kg/m³).
+    fn density(p: &Self::Params) -> f64;
+    /// `p` in the common micro-parameters.
+    fn micro(p: &Self::Params) -> MicroParameters;
+    /// `p` with the micro-parameters `m` (the rest kept).
+    fn with_micro(p: &Self::Params, m: &MicroParameters) -> Self::Params;
+}
+
+/// Runs generic code with the law of a [`LawConfig`] (static dispatch
+/// inside, so the engine's hot loop knows its law).
+pub trait WithLaw {
+    /// What the code returns.
+    type Output;
+    /// The code, for family `F` with parameters `p`.
+    fn run<F: LawFamily>(self, p: &F::Params) -> Self::Output;
+}
+
+macro_rules! law_families {
+    ($default:ident; $($variant:ident => $family:ty),+ $(,)?) => {
+        /// The bond law of `[model]` and its parameters.
+        #[derive(Debug, Clone, PartialEq)]
+        pub enum LawConfig {
+            $(
+                #[doc = concat!("`law = \"", stringify!($variant), "\"`.")]
+                $variant(<$family as LawFamily>::Params),
+            )+
+        }
+
+        /// Tags of the registered law families.
+        pub const LAW_TAGS: &[&str] = &[$(<$family as LawFamily>::TAG),+];
+
+        impl LawConfig {
+            /// Its `law` tag.
+            pub fn tag(&self) -> &'static str {
+                match self { $(Self::$variant(_) => <$family as LawFamily>::TAG,)+ }
+            }
+            /// Calls `w` with this family and parameters.
+            pub fn with<W: WithLaw>(&self, w: W) -> W::Output {
+                match self { $(Self::$variant(p) => w.run::<$family>(p),)+ }
+            }
+            /// Keys the calibration fits.
+            pub fn calibrated_keys(&self) -> &'static [&'static str] {
+                match self { $(Self::$variant(_) => <$family as LawFamily>::CALIBRATED,)+ }
+            }
+            /// Particle density (kg/m³).
+            pub fn density(&self) -> f64 {
+                match self { $(Self::$variant(p) => <$family as LawFamily>::density(p),)+ }
+            }
+            /// The common micro-parameters.
+            pub fn micro(&self) -> MicroParameters {
+                match self { $(Self::$variant(p) => <$family as LawFamily>::micro(p),)+ }
+            }
+            /// This law with the micro-parameters `m`.
+            pub fn with_micro(&self, m: &MicroParameters) -> Self {
+                match self {
+                    $(Self::$variant(p) => Self::$variant(<$family as LawFamily>::with_micro(p, m)),)+
+                }
+            }
+            /// Checks the parameters by building the law.
+            pub fn check(&self) -> Result<(), ParamError> {
+                match self { $(Self::$variant(p) => <$family as LawFamily>::law(p).map(|_| ()),)+ }
+            }
+            fn from_fields(tag: &str, fields: serde_json::Value) -> Result<Self, String> {
+                $(
+                    if tag == <$family as LawFamily>::TAG {
+                        return serde_json::from_value(fields)
+                            .map(Self::$variant)
+                            .map_err(|e| e.to_string());
+                    }
+                )+
+                Err(format!("unknown law `{tag}`; the laws are {}", LAW_TAGS.join(", ")))
+            }
+            fn fields(&self) -> serde_json::Value {
+                match self {
+                    $(Self::$variant(p) => serde_json::to_value(p).expect("plain parameters"),)+
+                }
+            }
+        }
+
+        impl Default for LawConfig {
+            fn default() -> Self {
+                Self::from_fields(<$default as LawFamily>::TAG, serde_json::json!({}))
+                    .expect("every parameter has a default")
+            }
+        }
+    };
+}
+
+law_families! {
+    DamagePlastic;
+    DamagePlastic => damage_plastic::DamagePlastic,
+}
+
+use damage_plastic::DamagePlastic;
+
+/// `[model]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelConfig {
+    /// Interaction ratio I_r ≥ 1 ([`INTERACTION_RATIO`]).
+    pub interaction_ratio: f64,
+    /// The bond law (`law = "…"`, default `damage-plastic`) and its
+    /// parameters.
+    pub law: LawConfig,
+}
+
+impl Default for ModelConfig {
+    fn default() -> Self {
+        Self {
+            interaction_ratio: INTERACTION_RATIO.default,
+            law: LawConfig::default(),
+        }
+    }
+}
+
+impl ModelConfig {
+    /// From a `[model]` table: `law` picks the family (default the first),
+    /// `interaction_ratio` is common, every other key belongs to the law.
+    pub fn from_value(value: serde_json::Value) -> Result<Self, String> {
+        let serde_json::Value::Object(mut map) = value else {
+            return Err("[model] must be a table".into());
+        };
+        let tag = match map.remove("law") {
+            None => LawConfig::default().tag().to_string(),
+            Some(serde_json::Value::String(s)) => s,
+            Some(v) => return Err(format!("`law` = {v}: give the law's name as a string")),
+        };
+        let interaction_ratio = match map.remove(INTERACTION_RATIO.key) {
+            None => INTERACTION_RATIO.default,
+            Some(v) => v
+                .as_f64()
+                .ok_or_else(|| format!("`interaction_ratio` = {v}: expected a number"))?,
+        };
+        let law = LawConfig::from_fields(&tag, serde_json::Value::Object(map))?;
+        Ok(Self {
+            interaction_ratio,
+            law,
+        })
+    }
+
+    /// The `[model]` table: `law`, `interaction_ratio`, then the law's keys.
+    pub fn to_value(&self) -> serde_json::Value {
+        let mut map = serde_json::Map::new();
+        map.insert("law".into(), self.law.tag().into());
+        map.insert(INTERACTION_RATIO.key.into(), self.interaction_ratio.into());
+        if let serde_json::Value::Object(fields) = self.law.fields() {
+            map.extend(fields);
+        }
+        serde_json::Value::Object(map)
+    }
+}
+
+impl Serialize for ModelConfig {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        self.to_value().serialize(s)
+    }
+}
+
+impl<'de> Deserialize<'de> for ModelConfig {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = serde_json::Value::deserialize(d)?;
+        Self::from_value(v).map_err(serde::de::Error::custom)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_law_tag_picks_the_family_and_round_trips() {
+        let m: ModelConfig = toml::from_str("interaction_ratio = 1.2\neps0 = 2e-4\n").unwrap();
+        assert_eq!(m.interaction_ratio, 1.2);
+        assert_eq!(m.law.tag(), "damage-plastic");
+        assert_eq!(m.law.micro().eps0, 2e-4);
+        let json = serde_json::to_string(&m).unwrap();
+        let back: ModelConfig = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, m);
+        let text = toml::to_string(&m).unwrap();
+        assert_eq!(toml::from_str::<ModelConfig>(&text).unwrap(), m);
+        let e = toml::from_str::<ModelConfig>("law = \"rubber\"\n").unwrap_err();
+        assert!(e.to_string().contains("unknown law `rubber`"), "{e}");
+        let e = toml::from_str::<ModelConfig>("young = 3\n").unwrap_err();
+        assert!(e.to_string().contains("young"), "{e}");
+    }
+}

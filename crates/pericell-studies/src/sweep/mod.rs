@@ -1,0 +1,491 @@
+//! A sweep: independent runs ("members"), each a name and a
+//! [`RunConfig`], written into `DIR/<name>/`; a member is done when its
+//! folder holds a `summary.json`.
+//!
+//! - **Executor.** Where members run is the [`Executor`]'s business
+//!   ([`Local`]: this process, one simulation per worker thread, or one
+//!   after the other when a single member is to run, so the engine's
+//!   inner loops use every thread). Everything a member needs is in the
+//!   sweep folder, so any executor can run it.
+//! - **Shared packings.** Members whose `[packing]` is generated (no
+//!   `file`) and that ask for the same packing (particles, seed, radius,
+//!   polydispersity) get exactly the same spheres: the sweep generates that
+//!   packing once into `DIR/packing.txt` (`DIR/packing-<k>.txt` when
+//!   members ask for several) and runs those members on it.
+//! - **Paths.** The files a sweep records (shared packings) are relative to
+//!   the sweep folder, and so is a member's relative `packing.file`, so a
+//!   sweep folder can be moved and resumed.
+//! - **Resume.** A member whose `DIR/<name>/summary.json` exists is not run
+//!   again; its summary is read back. A finished member whose config differs
+//!   from the one recorded in `DIR/sweep.json` is refused
+//!   ([`RunError::SweepMismatch`]) rather than mixed into a new study.
+//! - **Manifest.** `DIR/sweep.json` ([`SweepManifest`]) lists the shared
+//!   packings and every member with its config, packing, status and error;
+//!   it is rewritten atomically whenever a member finishes.
+//! - **Failures.** A member that fails does not stop the others: its status
+//!   is `failed`, its error is in the manifest and in [`MemberResult`].
+
+mod executor;
+mod member;
+
+pub use executor::{Done, Executor, Local};
+pub use member::{drive_curve, peak_row, MemberResult};
+
+use crate::error::{create_dir, RunError};
+use crate::experiment::{load_packing, read_summary, RunConfig, RunSummary};
+use pericell_io::{write_json, write_spherepack, IoError};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+
+/// Layout version of `sweep.json`.
+pub const SWEEP_VERSION: u32 = 2;
+
+/// One member of a sweep.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepMember {
+    /// Folder name under the sweep folder: letters, digits, `-`, `_`, `.`,
+    /// `+`, not starting with a dot.
+    pub name: String,
+    /// The run.
+    pub config: RunConfig,
+}
+
+/// How to run a sweep.
+#[derive(Debug, Clone)]
+pub struct SweepOptions {
+    /// Where the members run. Default: [`Local`] with its defaults.
+    pub executor: Arc<dyn Executor>,
+}
+
+impl Default for SweepOptions {
+    fn default() -> Self {
+        Self::local(None)
+    }
+}
+
+impl SweepOptions {
+    /// In this process; `parallel_members` as in [`Local`].
+    pub fn local(parallel_members: Option<bool>) -> Self {
+        Self {
+            executor: Arc::new(Local { parallel_members }),
+        }
+    }
+}
+
+/// State of a member in the manifest.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MemberStatus {
+    /// Not finished yet.
+    Pending,
+    /// Run by this invocation.
+    Done,
+    /// Finished earlier; its summary was read back.
+    Resumed,
+    /// The run failed (see `error`).
+    Failed,
+}
+
+/// A generated packing shared by members.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SharedPacking {
+    /// The file, relative to the sweep folder.
+    pub file: PathBuf,
+    /// Spheres.
+    pub particles: usize,
+    /// Generator seed.
+    pub seed: u64,
+    /// Mean radius (m).
+    pub radius: f64,
+    /// Relative half-width of the radius distribution.
+    pub polydispersity: f64,
+}
+
+/// A member as recorded in `sweep.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ManifestMember {
+    /// Folder name.
+    pub name: String,
+    /// The config as given to the sweep (before the shared packing file is
+    /// substituted).
+    pub config: RunConfig,
+    /// The shared packing file it runs on (relative to the sweep folder), if
+    /// its packing is generated.
+    pub packing_file: Option<PathBuf>,
+    /// Seed of its generated packing; `None` when it reads its own file.
+    pub packing_seed: Option<u64>,
+    /// Where it stands.
+    pub status: MemberStatus,
+    /// The error of a failed member.
+    pub error: Option<String>,
+}
+
+/// `sweep.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SweepManifest {
+    /// Layout version ([`SWEEP_VERSION`]).
+    pub version: u32,
+    /// The executor that ran the members of the last invocation.
+    pub executor: String,
+    /// Generated packings shared by members.
+    pub packings: Vec<SharedPacking>,
+    /// The members, in the order given.
+    pub members: Vec<ManifestMember>,
+}
+
+/// Progress of a sweep.
+#[derive(Debug, Clone)]
+pub struct SweepProgress {
+    /// Members finished (run, resumed or failed).
+    pub done: usize,
+    /// Members in all.
+    pub total: usize,
+    /// The member that just finished (`None` for the first call, before any
+    /// member runs).
+    pub last: Option<String>,
+}
+
+/// The result of a sweep: members in the order given.
+#[derive(Debug)]
+pub struct SweepResult {
+    /// One per member.
+    pub members: Vec<MemberResult>,
+    /// What `sweep.json` holds at the end.
+    pub manifest: SweepManifest,
+}
+
+/// The config member `m` of the sweep in `dir` runs: its shared packing
+/// substituted, a relative packing file resolved against `dir`.
+pub fn member_config(m: &ManifestMember, dir: &Path) -> RunConfig {
+    let mut config = m.config.clone();
+    if let Some(f) = &m.packing_file {
+        config.packing.file = Some(f.clone());
+    }
+    if let Some(f) = &config.packing.file {
+        if f.is_relative() {
+            config.packing.file = Some(dir.join(f));
+        }
+    }
+    config
+}
+
+fn check_names(members: &[SweepMember]) -> Result<(), RunError> {
+    let bad = |reason: String| Err(RunError::InvalidSweep { reason });
+    let mut seen = std::collections::BTreeSet::new();
+    for m in members {
+        let ok_char = |c: char| c.is_ascii_alphanumeric() || "-_.+".contains(c);
+        if m.name.is_empty() || m.name.starts_with('.') || !m.name.chars().all(ok_char) {
+            return bad(format!(
+                "member name `{}` is not a plain folder name (use letters, digits, `-`, `_`, \
+                 `.`, `+`, not starting with a dot)",
+                m.name
+            ));
+        }
+        if m.name == "packing.txt" || m.name.starts_with("packing-") || m.name == "sweep.json" {
+            return bad(format!(
+                "member name `{}` is reserved for the sweep's own files",
+                m.name
+            ));
+        }
+        if !seen.insert(m.name.as_str()) {
+            return bad(format!("member name `{}` appears twice", m.name));
+        }
+    }
+    Ok(())
+}
+
+/// A JSON file written by pericell.
+pub(crate) fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, IoError> {
+    let text = std::fs::read_to_string(path).map_err(|source| IoError::File {
+        action: "read",
+        path: path.to_path_buf(),
+        source,
+    })?;
+    serde_json::from_str(&text).map_err(|source| IoError::Json {
+        action: "parse",
+        path: path.to_path_buf(),
+        source,
+        hint: "; delete the file to run that part again",
+    })
+}
+
+type PackingKey = (usize, u64, u64, u64);
+
+fn packing_key(cfg: &RunConfig) -> Option<PackingKey> {
+    let p = &cfg.packing;
+    p.file.is_none().then_some((
+        p.particles,
+        p.seed,
+        p.radius.to_bits(),
+        p.polydispersity.to_bits(),
+    ))
+}
+
+/// Finished members must have been run with the same config.
+fn check_resumable(
+    members: &[SweepMember],
+    dir: &Path,
+    previous: Option<&SweepManifest>,
+) -> Result<(), RunError> {
+    let Some(prev) = previous else {
+        return Ok(());
+    };
+    for m in members {
+        if !dir.join(&m.name).join("summary.json").is_file() {
+            continue;
+        }
+        if let Some(pm) = prev.members.iter().find(|pm| pm.name == m.name) {
+            if pm.config != m.config {
+                return Err(RunError::SweepMismatch {
+                    dir: dir.to_path_buf(),
+                    name: m.name.clone(),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The shared packings of `members`, in order of first appearance,
+/// generated unless the previous run left the same one.
+fn shared_packings(
+    members: &[SweepMember],
+    dir: &Path,
+    previous: Option<&SweepManifest>,
+) -> Result<Vec<SharedPacking>, RunError> {
+    let mut keys: Vec<PackingKey> = Vec::new();
+    for k in members.iter().filter_map(|m| packing_key(&m.config)) {
+        if !keys.contains(&k) {
+            keys.push(k);
+        }
+    }
+    let mut packings = Vec::with_capacity(keys.len());
+    for (idx, key) in keys.iter().enumerate() {
+        let file = if keys.len() == 1 {
+            PathBuf::from("packing.txt")
+        } else {
+            PathBuf::from(format!("packing-{idx}.txt"))
+        };
+        let cfg = &members
+            .iter()
+            .find(|m| packing_key(&m.config) == Some(*key))
+            .expect("key comes from a member")
+            .config;
+        let shared = SharedPacking {
+            file: file.clone(),
+            particles: cfg.packing.particles,
+            seed: cfg.packing.seed,
+            radius: cfg.packing.radius,
+            polydispersity: cfg.packing.polydispersity,
+        };
+        let reusable = dir.join(&file).is_file()
+            && previous.is_some_and(|p| {
+                p.packings
+                    .iter()
+                    .any(|q| q.file == file && packing_key_of(q) == *key)
+            });
+        if !reusable {
+            write_spherepack(dir.join(&file), &load_packing(cfg)?)?;
+        }
+        packings.push(shared);
+    }
+    Ok(packings)
+}
+
+fn packing_key_of(q: &SharedPacking) -> PackingKey {
+    (
+        q.particles,
+        q.seed,
+        q.radius.to_bits(),
+        q.polydispersity.to_bits(),
+    )
+}
+
+/// The manifest of `members` before any runs: shared packings assigned,
+/// every member pending.
+fn manifest_of(
+    members: &[SweepMember],
+    packings: Vec<SharedPacking>,
+    executor: &str,
+) -> SweepManifest {
+    let file_of = |cfg: &RunConfig| {
+        let k = packing_key(cfg)?;
+        packings
+            .iter()
+            .find(|p| packing_key_of(p) == k)
+            .map(|p| p.file.clone())
+    };
+    let members = members
+        .iter()
+        .map(|m| ManifestMember {
+            name: m.name.clone(),
+            config: m.config.clone(),
+            packing_file: file_of(&m.config),
+            packing_seed: packing_key(&m.config).map(|_| m.config.packing.seed),
+            status: MemberStatus::Pending,
+            error: None,
+        })
+        .collect();
+    SweepManifest {
+        version: SWEEP_VERSION,
+        executor: executor.to_string(),
+        packings,
+        members,
+    }
+}
+
+/// Prepares `dir` for `members`: checks names and resumability, writes the
+/// shared packings and `sweep.json`. Returns the manifest.
+pub fn prepare_sweep(
+    members: &[SweepMember],
+    dir: &Path,
+    executor: &str,
+) -> Result<SweepManifest, RunError> {
+    check_names(members)?;
+    create_dir(dir)?;
+    let manifest_path = dir.join("sweep.json");
+    let previous: Option<SweepManifest> = if manifest_path.is_file() {
+        Some(read_json(&manifest_path)?)
+    } else {
+        None
+    };
+    check_resumable(members, dir, previous.as_ref())?;
+    let packings = shared_packings(members, dir, previous.as_ref())?;
+    let manifest = manifest_of(members, packings, executor);
+    write_json(&manifest_path, &manifest)?;
+    Ok(manifest)
+}
+
+/// Run `members` into `dir` (created if needed), resuming what a previous
+/// run of the same sweep finished. `progress` is called once before any
+/// member runs and after each member, from the thread that saw it finish.
+pub fn run_sweep(
+    members: &[SweepMember],
+    dir: &Path,
+    options: &SweepOptions,
+    progress: &mut (dyn FnMut(&SweepProgress) + Send),
+) -> Result<SweepResult, RunError> {
+    let executor = &options.executor;
+    let manifest = prepare_sweep(members, dir, executor.name())?;
+    let total = members.len();
+    let configs: Vec<RunConfig> = manifest
+        .members
+        .iter()
+        .map(|m| member_config(m, dir))
+        .collect();
+    let recorder = Recorder {
+        path: dir.join("sweep.json"),
+        state: Mutex::new(Recording {
+            manifest,
+            outcomes: (0..total).map(|_| None).collect(),
+            done: 0,
+            progress,
+            write_error: None,
+        }),
+    };
+    recorder.report_start(total);
+    let mut todo = Vec::new();
+    for (i, m) in members.iter().enumerate() {
+        match read_summary(&dir.join(&m.name)) {
+            Ok(Some(s)) => recorder.record(i, MemberStatus::Resumed, Ok(s)),
+            Ok(None) => todo.push(i),
+            Err(e) => recorder.record(i, MemberStatus::Failed, Err(e.into())),
+        }
+    }
+    let manifest_now = recorder.manifest();
+    executor.execute(dir, &manifest_now, &todo, &|i, outcome| {
+        let status = if outcome.is_ok() {
+            MemberStatus::Done
+        } else {
+            MemberStatus::Failed
+        };
+        recorder.record(i, status, outcome);
+    })?;
+    let r = recorder.state.into_inner().expect("no panics while locked");
+    if let Some(e) = r.write_error {
+        return Err(e.into());
+    }
+    let results = r
+        .outcomes
+        .into_iter()
+        .zip(members.iter().zip(configs))
+        .map(|(o, (m, config))| {
+            let (status, outcome) = o.unwrap_or_else(|| {
+                (
+                    MemberStatus::Failed,
+                    Err(RunError::InvalidSweep {
+                        reason: format!("the executor did not report member `{}`", m.name),
+                    }),
+                )
+            });
+            MemberResult {
+                name: m.name.clone(),
+                dir: dir.join(&m.name),
+                config,
+                status,
+                outcome,
+            }
+        })
+        .collect();
+    Ok(SweepResult {
+        members: results,
+        manifest: r.manifest,
+    })
+}
+
+type Outcome = (MemberStatus, Result<RunSummary, RunError>);
+
+/// What the sweep learns while its members finish.
+struct Recording<'a> {
+    manifest: SweepManifest,
+    outcomes: Vec<Option<Outcome>>,
+    done: usize,
+    progress: &'a mut (dyn FnMut(&SweepProgress) + Send),
+    write_error: Option<IoError>,
+}
+
+/// Records outcomes into the manifest (rewritten each time) and reports
+/// progress; shared by the executor's threads.
+struct Recorder<'a> {
+    path: PathBuf,
+    state: Mutex<Recording<'a>>,
+}
+
+impl Recorder<'_> {
+    fn report_start(&self, total: usize) {
+        let mut s = self.state.lock().expect("no panics while locked");
+        (s.progress)(&SweepProgress {
+            done: 0,
+            total,
+            last: None,
+        });
+    }
+
+    fn manifest(&self) -> SweepManifest {
+        self.state
+            .lock()
+            .expect("no panics while locked")
+            .manifest
+            .clone()
+    }
+
+    fn record(&self, i: usize, status: MemberStatus, outcome: Result<RunSummary, RunError>) {
+        let mut s = self.state.lock().expect("no panics while locked");
+        s.done += 1;
+        let entry = &mut s.manifest.members[i];
+        entry.status = status;
+        entry.error = outcome.as_ref().err().map(|e| e.to_string());
+        let name = entry.name.clone();
+        if let Err(e) = write_json(&self.path, &s.manifest) {
+            s.write_error.get_or_insert(e);
+        }
+        s.outcomes[i] = Some((status, outcome));
+        let p = SweepProgress {
+            done: s.done,
+            total: s.outcomes.len(),
+            last: Some(name),
+        };
+        (s.progress)(&p);
+    }
+}
