@@ -15,12 +15,20 @@ pub enum CoreError {
         "cell too small: its narrowest width is {width:.6e} m but must exceed twice the longest \
          possible bond ({bond:.6e} m); use more particles or a smaller interaction ratio"
     )]
-    CellTooSmall { width: f64, bond: f64 },
+    CellTooSmall {
+        /// Narrowest cell width (m).
+        width: f64,
+        /// Longest possible bond (m).
+        bond: f64,
+    },
     /// A parameter is outside its admissible range.
     #[error("invalid parameter `{name}` = {value}: {reason}")]
     InvalidParameter {
+        /// The parameter.
         name: &'static str,
+        /// Its value.
         value: f64,
+        /// Why it is refused.
         reason: &'static str,
     },
     /// A value that must be finite is NaN or infinite.
@@ -31,15 +39,23 @@ pub enum CoreError {
         "DEM run unstable at step {step}: {reason}; lower the time-step safety factor \
          (`[engine] timestep_safety` of a run config) or the strain increment per step"
     )]
-    Unstable { step: u64, reason: String },
+    Unstable {
+        /// Step at which it happened.
+        step: u64,
+        /// What went wrong.
+        reason: String,
+    },
     /// Relaxation did not reach the requested unbalanced-force ratio.
     #[error(
         "relaxation stopped after {steps} steps at unbalanced-force ratio {unbalanced:.3e} > \
          tolerance {tolerance:.3e}; allow more steps, raise the tolerance or use stronger damping"
     )]
     NotRelaxed {
+        /// Steps run.
         steps: usize,
+        /// Unbalanced-force ratio reached.
         unbalanced: f64,
+        /// Tolerance asked for.
         tolerance: f64,
     },
     /// A checkpoint does not fit the engine it is restored into.

@@ -6,6 +6,8 @@
 //! whose columns are the edge vectors, and a bond's branch vector
 //! `x_j + H·k − x_i` with `k` the integer image shift.
 
+#![warn(missing_docs)]
+
 pub mod bonds;
 pub mod cell;
 pub mod control;

@@ -15,6 +15,8 @@
 //! Every function returns [`IoError`], whose message names the file and,
 //! for parse errors, the line, and says what to change.
 
+#![warn(missing_docs)]
+
 pub mod error;
 mod fmt;
 pub mod meta;

@@ -13,8 +13,11 @@ pub enum StaticError {
          build the bond network from this packing"
     )]
     BondOutOfRange {
+        /// Index of the bond.
         bond: usize,
+        /// Index of the particle.
         particle: u32,
+        /// Particles of the packing.
         particles: usize,
     },
     /// A bond has zero (or non-finite) length or cross-section.
@@ -22,19 +25,34 @@ pub enum StaticError {
         "bond {bond} is degenerate (length {length:.3e} m, area {area:.3e} m²); \
          bonds need distinct centres and a positive cross-section"
     )]
-    DegenerateBond { bond: usize, length: f64, area: f64 },
+    DegenerateBond {
+        /// Index of the bond.
+        bond: usize,
+        /// Bond length (m).
+        length: f64,
+        /// Cross-section (m²).
+        area: f64,
+    },
     /// Bond moduli outside their admissible range.
     #[error(
         "invalid bond moduli E_b = {young:e} Pa, G_b = {shear:e} Pa: E_b must be positive and \
          finite, G_b finite and ≥ 0"
     )]
-    InvalidModuli { young: f64, shear: f64 },
+    InvalidModuli {
+        /// E (Pa).
+        young: f64,
+        /// G (Pa).
+        shear: f64,
+    },
     /// Every particle was removed as a mechanism.
     #[error(
         "no load-bearing structure: all {particles} particles are mechanisms (too few or \
          degenerate bonds); use a larger interaction ratio or a denser packing"
     )]
-    NoStructure { particles: usize },
+    NoStructure {
+        /// Particles of the packing.
+        particles: usize,
+    },
     /// The factorization met a zero pivot: a mechanism spanning several
     /// particles that the per-particle checks cannot see (rows that slide,
     /// particles that spin like meshing gears, ...).
@@ -45,22 +63,33 @@ pub enum StaticError {
          and `SolverKind::Iterative` computes it; to remove the mechanism use a larger \
          interaction ratio (or G_b > 0 if G_b = 0)"
     )]
-    CollectiveMechanism { particle: u32 },
+    CollectiveMechanism {
+        /// Index of the particle.
+        particle: u32,
+    },
     /// The linear system was solved but its residual is too large to trust.
     #[error(
         "static solution rejected: relative residual {residual:.3e} exceeds {tolerance:.1e} \
          (the system is nearly singular: a mechanism or extreme stiffness contrast); check the \
          removed particles and the ratio G_b/E_b"
     )]
-    Inaccurate { residual: f64, tolerance: f64 },
+    Inaccurate {
+        /// Relative residual reached.
+        residual: f64,
+        /// Tolerance asked for.
+        tolerance: f64,
+    },
     /// The conjugate-gradient solver stopped before reaching its tolerance.
     #[error(
         "conjugate gradients did not converge in {iterations} iterations (relative residual \
          {residual:.3e} > {tolerance:.1e}); raise `max_iterations` or use `SolverKind::Direct`"
     )]
     NotConverged {
+        /// Iterations run.
         iterations: usize,
+        /// Relative residual reached.
         residual: f64,
+        /// Tolerance asked for.
         tolerance: f64,
     },
     /// The sparse factorization failed for a reason other than a zero pivot.

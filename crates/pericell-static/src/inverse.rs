@@ -96,7 +96,14 @@ pub struct Calibration {
 pub enum InverseError {
     /// The target itself is not an elastic material.
     #[error("invalid target E = {young:e} Pa, ν = {poisson}: E must be positive and −1 < ν < 0.5")]
-    InvalidTarget { young: f64, poisson: f64 },
+    InvalidTarget {
+        /// Target E (Pa).
+        /// Target E (Pa).
+        young: f64,
+        /// Target ν.
+        /// Target ν.
+        poisson: f64,
+    },
     /// The target ν cannot be reached with this packing and bond law.
     #[error(
         "target ν = {target} is outside the range [{min:.4}, {max:.4}] that this packing reaches \
@@ -109,10 +116,15 @@ pub enum InverseError {
          `max_shear_ratio` (G_b > E_b, towards negative ν)."
     )]
     PoissonOutOfRange {
+        /// The target ν.
         target: f64,
+        /// Smallest ν reached.
         min: f64,
+        /// Largest ν reached.
         max: f64,
+        /// Interaction ratio of the network.
         interaction_ratio: f64,
+        /// Largest G_b/E_b tried.
         max_shear_ratio: f64,
     },
     /// The corrections did not reach the tolerance.
@@ -121,15 +133,21 @@ pub enum InverseError {
          raise `max_iterations` or loosen `tolerance`"
     )]
     NotConverged {
+        /// Static solves made.
         iterations: usize,
+        /// ν reached.
         nu: f64,
+        /// The target ν.
         target: f64,
     },
     /// An invalid option.
     #[error("invalid calibration option `{name}` = {value}: {reason}")]
     InvalidOption {
+        /// The option.
         name: &'static str,
+        /// Its value.
         value: f64,
+        /// Why it is refused.
         reason: &'static str,
     },
     /// The static solver failed.

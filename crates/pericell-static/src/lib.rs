@@ -14,6 +14,8 @@
 //! `xx, yy, zz, yz, zx, xy`, strain vectors with engineering shears, a 6×6
 //! stiffness maps Voigt strain to Voigt stress.
 
+#![warn(missing_docs)]
+
 pub mod analytical;
 mod assembly;
 pub mod constants;
