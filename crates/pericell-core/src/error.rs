@@ -58,6 +58,17 @@ pub enum CoreError {
         /// Tolerance asked for.
         tolerance: f64,
     },
+    /// A cell too large for pericell or for this machine.
+    #[error(
+        "a cell of {} particles is refused: {reason}",
+        if *particles < 1e9 { format!("{particles:.0}") } else { format!("{particles:.3e}") }
+    )]
+    TooLarge {
+        /// Particles asked for.
+        particles: f64,
+        /// Why, with the estimate and what to do.
+        reason: String,
+    },
     /// A checkpoint does not fit the engine it is restored into.
     #[error("invalid checkpoint: {0}")]
     InvalidCheckpoint(String),

@@ -173,6 +173,7 @@ impl CompactionParams {
 
 impl PackingSpec {
     fn validate(&self) -> Result<(), CoreError> {
+        crate::resources::check_particles(self.particles as f64, 1.0)?;
         if self.particles < 2 {
             return Err(CoreError::InvalidParameter {
                 name: "particles",

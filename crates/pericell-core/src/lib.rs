@@ -18,6 +18,7 @@ pub mod lattice;
 pub mod law;
 pub mod neighbors;
 pub mod packing;
+pub mod resources;
 pub mod rng;
 pub mod tensor;
 

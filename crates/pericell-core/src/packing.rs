@@ -128,6 +128,27 @@ impl Packing {
         Self::new(cell, positions, self.radii.clone())
     }
 
+    /// The first pair (in `(i, j)` order) whose centres are closer than
+    /// `fraction` × (r_i + r_j) through the periodic boundary, with their
+    /// distance: spheres that overlap that much are one sphere given twice
+    /// or a broken file, not a packing.
+    pub fn close_pair(&self, fraction: f64) -> Result<Option<(usize, usize, f64)>, CoreError> {
+        let rad = &self.radii;
+        let max = 2.0 * fraction * self.max_radius();
+        let pairs = pairs_within(&self.cell, &self.positions, max, |i, j| {
+            fraction * (rad[i] + rad[j])
+        })?;
+        Ok(pairs
+            .first()
+            .map(|(i, j, _, b)| (*i as usize, *j as usize, b.norm())))
+    }
+
+    /// Largest over smallest radius.
+    pub fn radius_ratio(&self) -> f64 {
+        let min = self.radii.iter().cloned().fold(f64::INFINITY, f64::min);
+        self.max_radius() / min
+    }
+
     /// Overlaps between touching spheres.
     pub fn overlaps(&self) -> Result<OverlapStats, CoreError> {
         let rmax = self.max_radius();
@@ -175,6 +196,23 @@ mod tests {
         assert!((o.mean - 0.1).abs() < 1e-9);
         let phi = 2.0 * 4.0 / 3.0 * std::f64::consts::PI / 1000.0;
         assert!((p.packing_fraction() - phi).abs() < 1e-12);
+    }
+
+    #[test]
+    fn close_pairs_and_radius_ratio() {
+        let cell = PeriodicCell::cube(10.0).unwrap();
+        let x = vec![
+            Vec3::new(1.0, 1.0, 1.0),
+            Vec3::new(5.0, 5.0, 5.0),
+            Vec3::new(9.5, 1.0, 1.0),
+        ];
+        let p = Packing::new(cell, x, vec![1.0, 1.0, 0.5]).unwrap();
+        // Spheres 0 and 2 are 1.5 apart through the boundary, r_0 + r_2 = 1.5.
+        assert_eq!(p.close_pair(0.5).unwrap(), None);
+        let (i, j, d) = p.close_pair(1.01).unwrap().unwrap();
+        assert_eq!((i, j), (0, 2));
+        assert!((d - 1.5).abs() < 1e-12);
+        assert_eq!(p.radius_ratio(), 2.0);
     }
 
     #[test]

@@ -90,6 +90,17 @@ pub enum IoError {
         /// Values in the row.
         got: usize,
     },
+    /// Another process is writing the folder.
+    #[error(
+        "`{}` is being written by {holder}; wait for it to finish or use another output folder",
+        dir.display()
+    )]
+    Locked {
+        /// The folder.
+        dir: PathBuf,
+        /// Who holds its lock, as the lock file says.
+        holder: String,
+    },
     /// A result table (CSV) cannot be read back.
     #[error("{}:{line}: {reason}", path.display())]
     Table {
@@ -190,6 +201,32 @@ pub enum SpherePackProblem {
     NonPositiveRadius {
         /// The radius read.
         value: f64,
+    },
+    /// Two spheres (nearly) at the same place.
+    #[error(
+        "this sphere and the one on line {other_line} are {distance:.3e} m apart, overlapping by \
+         {:.0} % of their radii: one sphere given twice, or a broken file; remove one of them",
+        100.0 * overlap
+    )]
+    Coincident {
+        /// Line of the other sphere.
+        other_line: usize,
+        /// Distance of the centres (m).
+        distance: f64,
+        /// Overlap over the sum of the radii.
+        overlap: f64,
+    },
+    /// A radius far below the others.
+    #[error(
+        "this sphere makes the largest radius {ratio:.3e} times the smallest (at most {max} \
+         allowed): the smallest sphere would set a time step orders of magnitude below the \
+         others' and change the results; fix its radius or remove it"
+    )]
+    RadiusRatio {
+        /// Largest over smallest radius.
+        ratio: f64,
+        /// The limit.
+        max: f64,
     },
     /// The 5th column is not an integer.
     #[error(

@@ -19,6 +19,7 @@
 
 pub mod error;
 mod fmt;
+pub mod lock;
 pub mod meta;
 pub mod plot;
 pub mod series;
@@ -27,6 +28,7 @@ pub mod table;
 pub mod vtk;
 
 pub use error::{IoError, SpherePackProblem};
+pub use lock::FolderLock;
 pub use meta::{meta_path, now_epoch_seconds, read_meta, write_meta, PackingMeta, META_VERSION};
 pub use plot::{Figure, Histogram, LegendPosition, LinePlot, Panel, Series, SeriesStyle};
 pub use series::{
@@ -36,5 +38,5 @@ pub use spherepack::{
     parse_spherepack, read_spherepack, render_spherepack, write_spherepack,
     write_spherepack_for_yade,
 };
-pub use table::{write_json, write_text_atomic, TableWriter};
+pub use table::{check_writable, write_json, write_text_atomic, TableWriter};
 pub use vtk::{write_bonds, write_cell_box, write_collection, write_particles};

@@ -102,10 +102,12 @@ impl Series {
 /// Where the legend goes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum LegendPosition {
+    /// The corner where the fewest data points lie.
+    #[default]
+    Auto,
     /// Top left corner of the plotting area.
     UpperLeft,
     /// Top right corner.
-    #[default]
     UpperRight,
     /// Bottom left corner.
     LowerLeft,
@@ -392,6 +394,8 @@ fn save_grid(
         message,
     })?;
     create_parent(path)?;
+    // A file that cannot be written is reported by the OS, before drawing.
+    std::fs::File::create(path).map_err(IoError::file("create", path))?;
     let drawn = match format {
         Format::Png => draw_grid(
             BitMapBackend::new(path, size).into_drawing_area(),
@@ -570,7 +574,11 @@ fn draw_line_plot<DB: DrawingBackend>(
         }
     }
     if named > 1 {
-        draw_legend(&mut chart, plot.legend)?;
+        let corner = match plot.legend {
+            LegendPosition::Auto => emptiest_corner(plot, xr, yr),
+            other => other,
+        };
+        draw_legend(&mut chart, corner)?;
     }
     Ok(())
 }
@@ -663,7 +671,7 @@ fn draw_legend<'a, DB: DrawingBackend + 'a>(
 ) -> Result<(), String> {
     let pos = match position {
         LegendPosition::UpperLeft => SeriesLabelPosition::UpperLeft,
-        LegendPosition::UpperRight => SeriesLabelPosition::UpperRight,
+        LegendPosition::UpperRight | LegendPosition::Auto => SeriesLabelPosition::UpperRight,
         LegendPosition::LowerLeft => SeriesLabelPosition::LowerLeft,
         LegendPosition::LowerRight => SeriesLabelPosition::LowerRight,
     };
@@ -675,6 +683,44 @@ fn draw_legend<'a, DB: DrawingBackend + 'a>(
         .border_style(RGBColor(160, 160, 160))
         .draw()
         .map_err(err)
+}
+
+/// The corner (of the plot range `xr` × `yr`) whose box of 40 % × 40 % of
+/// the range holds the fewest points (and the points of lines in between),
+/// ties in the order upper right, upper left, lower right, lower left.
+fn emptiest_corner(plot: &LinePlot, xr: (f64, f64), yr: (f64, f64)) -> LegendPosition {
+    let (wx, wy) = (xr.1 - xr.0, yr.1 - yr.0);
+    let mut count = [0usize; 4];
+    let mut add = |x: f64, y: f64| {
+        let (u, v) = ((x - xr.0) / wx, (y - yr.0) / wy);
+        let (left, right, low, high) = (u < 0.4, u > 0.6, v < 0.4, v > 0.6);
+        for (k, inside) in [high && right, high && left, low && right, low && left]
+            .into_iter()
+            .enumerate()
+        {
+            count[k] += usize::from(inside);
+        }
+    };
+    for s in &plot.series {
+        for w in s.points.windows(2) {
+            // Sample the segment, so sparse lines still count.
+            for t in [0.0, 0.25, 0.5, 0.75] {
+                let (a, b) = (w[0], w[1]);
+                add(a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1));
+            }
+        }
+        if let Some(p) = s.points.last() {
+            add(p.0, p.1);
+        }
+    }
+    let corners = [
+        LegendPosition::UpperRight,
+        LegendPosition::UpperLeft,
+        LegendPosition::LowerRight,
+        LegendPosition::LowerLeft,
+    ];
+    let best = (0..4).min_by_key(|&k| count[k]).unwrap_or(0);
+    corners[best]
 }
 
 /// Colour `k` of the palette, cycling.

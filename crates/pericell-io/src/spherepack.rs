@@ -42,6 +42,15 @@ const PERIODIC: &str = "##PERIODIC::";
 const USER_DATA: &str = "##USER-DATA::";
 const CELL_TAG: &str = "pericell-cell";
 
+/// Centres closer than this fraction of `r_i + r_j` are refused: such a
+/// pair is one sphere written twice (or a broken file), not a packing.
+pub const MIN_CENTRE_DISTANCE: f64 = 0.5;
+
+/// Largest over smallest radius a packing may have: beyond it the smallest
+/// sphere sets a time step orders of magnitude below the others' and a
+/// single sphere changes the results without a word.
+pub const MAX_RADIUS_RATIO: f64 = 100.0;
+
 /// Read a periodic packing from a `SpherePack` text file.
 pub fn read_spherepack(path: impl AsRef<Path>) -> Result<Packing, IoError> {
     let path = path.as_ref();
@@ -60,7 +69,10 @@ pub fn parse_spherepack(text: &str, source: &Path) -> Result<Packing, IoError> {
     let mut cell_line: Option<(usize, [f64; 9])> = None;
     let mut positions = Vec::new();
     let mut radii = Vec::new();
+    let mut lines = Vec::new();
     let mut last_line = 0;
+    // A byte-order mark is not part of the text.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
 
     for (idx, raw) in text.lines().enumerate() {
         let ln = idx + 1;
@@ -128,6 +140,7 @@ pub fn parse_spherepack(text: &str, source: &Path) -> Result<Packing, IoError> {
         }
         positions.push(x);
         radii.push(r);
+        lines.push(ln);
     }
 
     if positions.is_empty() {
@@ -160,10 +173,38 @@ pub fn parse_spherepack(text: &str, source: &Path) -> Result<Packing, IoError> {
                 .map_err(|e| err(hl, invalid_cell(e)))?
         }
     };
-    packing_keeping_inside(cell, positions, radii).map_err(|e| IoError::InvalidPacking {
+    let invalid = |e| IoError::InvalidPacking {
         path: source.to_path_buf(),
         source: e,
-    })
+    };
+    let packing = packing_keeping_inside(cell, positions, radii).map_err(invalid)?;
+    check_geometry(&packing, &lines).map_err(|(ln, p)| err(ln, p))?;
+    Ok(packing)
+}
+
+/// Refuses coincident spheres and absurd radius ratios, naming the lines.
+fn check_geometry(p: &Packing, lines: &[usize]) -> Result<(), (usize, SpherePackProblem)> {
+    let r = p.radii();
+    let ratio = p.radius_ratio();
+    if ratio > MAX_RADIUS_RATIO {
+        let small = (0..r.len()).min_by(|&a, &b| r[a].total_cmp(&r[b])).unwrap_or(0);
+        let problem = SpherePackProblem::RadiusRatio {
+            ratio,
+            max: MAX_RADIUS_RATIO,
+        };
+        return Err((lines[small], problem));
+    }
+    // The cell list needs a cell wider than the search; a cell that small is
+    // refused later with its own message.
+    if let Ok(Some((i, j, d))) = p.close_pair(MIN_CENTRE_DISTANCE) {
+        let problem = SpherePackProblem::Coincident {
+            other_line: lines[i],
+            distance: d,
+            overlap: 1.0 - d / (r[i] + r[j]),
+        };
+        return Err((lines[j], problem));
+    }
+    Ok(())
 }
 
 /// The text of a `SpherePack` file for `packing` (see the module docs).

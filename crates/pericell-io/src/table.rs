@@ -127,16 +127,35 @@ pub(crate) fn write_bytes_atomic(path: &Path, bytes: &[u8]) -> Result<(), IoErro
         std::process::id(),
         COUNTER.fetch_add(1, Ordering::Relaxed)
     ));
+    // Errors name the file asked for, not the hidden temporary one.
     let result = (|| {
-        let mut f = File::create(&tmp).map_err(IoError::file("create", &tmp))?;
-        f.write_all(bytes).map_err(IoError::file("write", &tmp))?;
-        f.sync_all().map_err(IoError::file("write", &tmp))?;
+        let mut f = File::create(&tmp).map_err(IoError::file("write", path))?;
+        f.write_all(bytes).map_err(IoError::file("write", path))?;
+        f.sync_all().map_err(IoError::file("write", path))?;
         std::fs::rename(&tmp, path).map_err(IoError::file("replace", path))
     })();
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
     result
+}
+
+/// Fails now, naming `path`, if `path` cannot be written (its folder is
+/// created if missing); for checks before long work. An existing file is
+/// left as it is.
+pub fn check_writable(path: impl AsRef<Path>) -> Result<(), IoError> {
+    let path = path.as_ref();
+    create_parent(path)?;
+    let existed = path.exists();
+    std::fs::OpenOptions::new()
+        .append(true)
+        .create(true)
+        .open(path)
+        .map_err(IoError::file("write", path))?;
+    if !existed {
+        let _ = std::fs::remove_file(path);
+    }
+    Ok(())
 }
 
 pub(crate) fn create_parent(path: &Path) -> Result<(), IoError> {

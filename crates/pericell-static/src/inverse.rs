@@ -98,9 +98,7 @@ pub enum InverseError {
     #[error("invalid target E = {young:e} Pa, ν = {poisson}: E must be positive and −1 < ν < 0.5")]
     InvalidTarget {
         /// Target E (Pa).
-        /// Target E (Pa).
         young: f64,
-        /// Target ν.
         /// Target ν.
         poisson: f64,
     },
@@ -112,8 +110,9 @@ pub enum InverseError {
          {max_shear_ratio} E_b); no choice of E_b, G_b gives this ν here. A larger ν needs a \
          smaller I_r (a sparser network relaxes more non-affinely, which raises both ends of the \
          range) or a bond law with more than normal and shear stiffness; a smaller ν needs a \
-         larger I_r (the lower end tends to the affine (1 − α)/(4 + α)) or a larger \
-         `max_shear_ratio` (G_b > E_b, towards negative ν)."
+         larger I_r (the lower end tends to the affine (1 − α)/(4 + α)) or G_b > E_b (towards \
+         negative ν; `CalibrationOptions::max_shear_ratio` of the library, not offered by the \
+         command line)."
     )]
     PoissonOutOfRange {
         /// The target ν.

@@ -42,6 +42,12 @@ pub enum RunError {
         /// The member.
         name: String,
     },
+    /// A run cannot start: the model does not fit the packing.
+    #[error("cannot run: {reason}")]
+    InvalidRun {
+        /// What is wrong and how to fix it.
+        reason: String,
+    },
     /// A study's options or base config are unusable.
     #[error("invalid study: {reason}")]
     InvalidStudy {

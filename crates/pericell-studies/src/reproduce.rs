@@ -15,7 +15,7 @@
 //! relative `<img>` paths, so an interrupted run leaves a partial report) and
 //! `reproduce.json` ([`ReproReport`], the key numbers).
 
-use crate::error::{create_dir, invalid, RunError};
+use crate::error::{invalid, RunError};
 use crate::experiment::{load_packing, Preset, RunConfig};
 use crate::report::{esc, flatten, Page};
 use crate::studies::elastic::{ElasticReport, ElasticStudy, ElasticStudyOptions};
@@ -283,7 +283,7 @@ pub fn run_reproduction_with(
              particles/seed/radius and no `file`",
         ));
     }
-    create_dir(dir)?;
+    let _lock = pericell_io::FolderLock::acquire(dir, "pericell reproduce")?;
     let mut r = Reproduction {
         rep: ReproReport {
             version: REPRODUCE_VERSION,

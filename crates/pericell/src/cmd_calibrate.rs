@@ -2,8 +2,11 @@
 //! parameters, with `DIR/calibrated.toml`, `DIR/report.html` and
 //! `DIR/calibration.json`.
 
+use crate::errors::Verdict;
 use crate::progress;
-use pericell_studies::calibrate::{achieved_rows, run_calibration, CalibrateOptions, TargetsFile};
+use pericell_studies::calibrate::{
+    achieved_rows, run_calibration, CalibrateOptions, CalibrationStatus, TargetsFile,
+};
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
@@ -21,7 +24,7 @@ pub struct CalibrateArgs {
     json: bool,
 }
 
-pub fn run(a: CalibrateArgs) -> anyhow::Result<()> {
+pub fn run(a: CalibrateArgs) -> anyhow::Result<Verdict> {
     let t = TargetsFile::load(&a.targets)?;
     let pb = progress::spinner("calibrate");
     let opts = CalibrateOptions {
@@ -31,9 +34,14 @@ pub fn run(a: CalibrateArgs) -> anyhow::Result<()> {
     let out = run_calibration(&t, &a.out, &opts, &mut |m| pb.set_message(m.to_string()))?;
     pb.finish_and_clear();
     let s = &out.summary;
+    let verdict = if s.status == CalibrationStatus::Converged {
+        Verdict::Trusted
+    } else {
+        Verdict::Untrusted
+    };
     if a.json {
         println!("{}", serde_json::to_string_pretty(s)?);
-        return Ok(());
+        return Ok(verdict);
     }
     println!(
         "{:<22} {:<22} {:<22} {:<26} status",
@@ -62,9 +70,13 @@ pub fn run(a: CalibrateArgs) -> anyhow::Result<()> {
         s.evaluations,
         s.cell_runs,
         s.seconds,
-        if s.converged { "" } else { ", NOT converged" }
+        match s.status {
+            CalibrationStatus::Converged => "",
+            CalibrationStatus::Limits => ", every reachable target met but some unreachable",
+            CalibrationStatus::NotConverged => ", NOT converged",
+        }
     );
     println!("report      {}", a.out.join("report.html").display());
     println!("model       {}", a.out.join("calibrated.toml").display());
-    Ok(())
+    Ok(verdict)
 }

@@ -65,6 +65,8 @@ fn generate_one(args: &PackArgs, n: usize, seed: u64, file: &Path) -> anyhow::Re
         polydispersity: args.polydispersity,
         seed,
     };
+    // Refuse an unwritable output before the work, not after it.
+    pericell_io::check_writable(file)?;
     let pb = progress::spinner(&format!("pack N={n} seed={seed}"));
     let t = Instant::now();
     let (packing, report) = generate_packing(&spec, &CompactionParams::default(), &mut |g| {

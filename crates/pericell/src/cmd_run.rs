@@ -1,6 +1,7 @@
 //! `pericell run`: one loading path on a bonded periodic cell from a TOML
 //! config (paper §3.2, §4.2).
 
+use crate::errors::Verdict;
 use crate::progress;
 use pericell_studies::experiment::{run_simulation, RunConfig};
 use std::path::PathBuf;
@@ -17,7 +18,7 @@ pub struct RunArgs {
     json: bool,
 }
 
-pub fn run(args: RunArgs) -> anyhow::Result<()> {
+pub fn run(args: RunArgs) -> anyhow::Result<Verdict> {
     let cfg = RunConfig::load(&args.config)?;
     let pb = progress::spinner("run");
     let summary = run_simulation(&cfg, &args.out, &mut |p| {
@@ -31,9 +32,14 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         ))
     })?;
     pb.finish_and_clear();
+    let verdict = if summary.quasi_static && summary.peak_stress > 0.0 {
+        Verdict::Trusted
+    } else {
+        Verdict::Untrusted
+    };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);
-        return Ok(());
+        return Ok(verdict);
     }
     let opt = |v: Option<f64>| v.map_or("—".to_string(), |v| format!("{v:.4e}"));
     println!(
@@ -75,6 +81,18 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         summary.stop.name(),
         summary.seconds
     );
+    println!(
+        "quasi-static    {} (kinetic/external work before the peak {:.1e}; damping share \
+         after it {})",
+        if summary.quasi_static { "yes" } else { "NO" },
+        summary.kinetic_ratio_before_peak,
+        summary
+            .damping_share_after_peak
+            .map_or("—".into(), |d| format!("{:.1} %", 100.0 * d))
+    );
+    for w in &summary.warnings {
+        println!("warning         {w}");
+    }
     println!("output          {}", args.out.display());
-    Ok(())
+    Ok(verdict)
 }

@@ -11,9 +11,13 @@ mod cmd_pack;
 mod cmd_reproduce;
 mod cmd_run;
 mod cmd_study;
+mod errors;
 mod progress;
 
 use clap::{Parser, Subcommand};
+use errors::Verdict;
+use tracing_subscriber::fmt::{format, FmtContext, FormatEvent, FormatFields};
+use tracing_subscriber::registry::LookupSpan;
 
 /// Calibrate bonded particle (DEM) models of concrete and rock with periodic cells.
 #[derive(Parser, Debug)]
@@ -46,23 +50,65 @@ enum Command {
     Reproduce(cmd_reproduce::ReproduceArgs),
 }
 
-fn run(cli: Cli) -> anyhow::Result<()> {
+/// The threads of the pool: as asked, but at most [`MAX_THREADS_PER_CORE`]
+/// per core (more only slow a run down: the passes spin-wait for each
+/// other), with a warning.
+fn threads(asked: usize) -> anyhow::Result<usize> {
+    anyhow::ensure!(asked >= 1, "--threads must be at least 1");
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let cap = MAX_THREADS_PER_CORE * cores;
+    if asked > cap {
+        tracing::warn!(
+            "--threads {asked}: using {cap} ({MAX_THREADS_PER_CORE} per core on this {cores}-core \
+             machine); results do not depend on the thread count"
+        );
+        return Ok(cap);
+    }
+    Ok(asked)
+}
+
+/// The most worker threads per core.
+const MAX_THREADS_PER_CORE: usize = 4;
+
+fn run(cli: Cli) -> anyhow::Result<Verdict> {
     if let Some(t) = cli.threads {
-        anyhow::ensure!(t >= 1, "--threads must be at least 1");
+        let t = threads(t)?;
         rayon::ThreadPoolBuilder::new()
             .num_threads(t)
             .build_global()
             .map_err(|e| anyhow::anyhow!("cannot start {t} threads: {e}"))?;
     }
     match cli.command {
-        Command::Pack(a) => cmd_pack::run(a),
-        Command::Inspect(a) => cmd_inspect::run(a),
-        Command::Elastic(a) => cmd_elastic::run(a),
+        Command::Pack(a) => cmd_pack::run(a).map(|_| Verdict::Trusted),
+        Command::Inspect(a) => cmd_inspect::run(a).map(|_| Verdict::Trusted),
+        Command::Elastic(a) => cmd_elastic::run(a).map(|_| Verdict::Trusted),
         Command::Calibrate(a) => cmd_calibrate::run(a),
         Command::Run(a) => cmd_run::run(a),
-        Command::Bench(a) => cmd_bench::run(a),
-        Command::Study(a) => cmd_study::run(a),
-        Command::Reproduce(a) => cmd_reproduce::run(a),
+        Command::Bench(a) => cmd_bench::run(a).map(|_| Verdict::Trusted),
+        Command::Study(a) => cmd_study::run(a).map(|_| Verdict::Trusted),
+        Command::Reproduce(a) => cmd_reproduce::run(a).map(|_| Verdict::Trusted),
+    }
+}
+
+/// Warnings and log lines on stderr as `warning: …` (`info: …`, …).
+struct Plain;
+
+impl<S, N> FormatEvent<S, N> for Plain
+where
+    S: tracing::Subscriber + for<'a> LookupSpan<'a>,
+    N: for<'a> FormatFields<'a> + 'static,
+{
+    fn format_event(
+        &self,
+        ctx: &FmtContext<'_, S, N>,
+        mut w: format::Writer<'_>,
+        event: &tracing::Event<'_>,
+    ) -> std::fmt::Result {
+        let level = event.metadata().level().as_str().to_lowercase();
+        let level = if level == "warn" { "warning".into() } else { level };
+        write!(w, "{level}: ")?;
+        ctx.field_format().format_fields(w.by_ref(), event)?;
+        writeln!(w)
     }
 }
 
@@ -73,10 +119,32 @@ fn main() {
                 .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
         )
         .with_writer(std::io::stderr)
+        .event_format(Plain)
         .init();
-    if let Err(e) = run(Cli::parse()) {
-        let msg = format!("{e:#}").replace('\n', " ");
-        eprintln!("error: {msg}");
-        std::process::exit(1);
+    let json = std::env::args().any(|a| a == "--json");
+    let (outcome, usage) = match Cli::try_parse() {
+        Ok(cli) => (run(cli), false),
+        Err(e) if !e.use_stderr() => {
+            // --help and --version.
+            let _ = e.print();
+            std::process::exit(0);
+        }
+        Err(e) => {
+            let first = e.to_string();
+            let first = first.lines().next().unwrap_or("").trim_start_matches("error: ");
+            let msg = format!("{first} (see `pericell --help` or `pericell <command> --help`)");
+            (Err(anyhow::anyhow!(msg)), true)
+        }
+    };
+    match outcome {
+        Ok(Verdict::Trusted) => {}
+        Ok(Verdict::Untrusted) => std::process::exit(errors::UNTRUSTED),
+        Err(e) => {
+            eprintln!("error: {}", errors::one_line(&e));
+            if json {
+                println!("{}", errors::as_json(&e, usage));
+            }
+            std::process::exit(1);
+        }
     }
 }

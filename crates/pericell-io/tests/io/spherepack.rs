@@ -6,15 +6,25 @@ use pericell_io::{
 };
 use std::path::Path;
 
+/// A random cloud of `n` spheres, none closer to another than the reader
+/// accepts (0.5 of the radii's sum, through the periodic boundary).
 fn packing(cell: PeriodicCell, n: usize, seed: u64) -> Packing {
     let mut s = seed;
-    let mut pos = Vec::new();
-    let mut rad = Vec::new();
-    for _ in 0..n {
+    let mut frac: Vec<Vec3> = Vec::new();
+    let mut rad: Vec<f64> = Vec::new();
+    while frac.len() < n {
         let f = Vec3::new(lcg(&mut s), lcg(&mut s), lcg(&mut s));
-        pos.push(cell.to_cartesian(&f));
-        rad.push(0.05 + 0.1 * lcg(&mut s));
+        let r = 0.05 + 0.1 * lcg(&mut s);
+        let far = frac.iter().zip(&rad).all(|(g, q)| {
+            let d = (f - g).map(|x| x - x.round());
+            cell.to_cartesian(&d).norm() > 0.6 * (r + q)
+        });
+        if far {
+            frac.push(f);
+            rad.push(r);
+        }
     }
+    let pos = frac.iter().map(|f| cell.to_cartesian(f)).collect();
     Packing::new(cell, pos, rad).unwrap()
 }
 
@@ -30,6 +40,19 @@ fn assert_bitwise(a: &Packing, b: &Packing) {
     for (r, s) in a.radii().iter().zip(b.radii()) {
         assert_eq!(r.to_bits(), s.to_bits());
     }
+}
+
+#[test]
+fn coincident_spheres_and_absurd_radius_ratios_name_their_lines() {
+    let text = "##PERIODIC:: 1 1 1\n0.1 0.1 0.1 0.1\n0.5 0.5 0.5 0.1\n0.1 0.1 0.1 0.1\n";
+    let e = parse_spherepack(text, Path::new("c.txt")).unwrap_err().to_string();
+    assert!(e.starts_with("c.txt:4:") && e.contains("line 2"), "{e}");
+    let text = "\u{feff}##PERIODIC:: 1 1 1\n0.1 0.1 0.1 0.1\n0.5 0.5 0.5 1e-7\n";
+    let e = parse_spherepack(text, Path::new("r.txt")).unwrap_err().to_string();
+    assert!(e.starts_with("r.txt:3:") && e.contains("times the smallest"), "{e}");
+    // A byte-order mark is skipped.
+    let ok = "\u{feff}##PERIODIC:: 1 1 1\n0.1 0.1 0.1 0.1\n0.5 0.5 0.5 0.1\n";
+    assert_eq!(parse_spherepack(ok, Path::new("b.txt")).unwrap().len(), 2);
 }
 
 #[test]

@@ -45,6 +45,8 @@ pub(super) struct Calibrator<'a> {
     /// How the calibration's sweeps run.
     pub sweep: SweepOptions,
     pub progress: &'a mut (dyn FnMut(&str) + Send),
+    /// The calibration folder's lock, held while this calibration lives.
+    _lock: pericell_io::FolderLock,
 }
 
 impl<'a> Calibrator<'a> {
@@ -57,7 +59,7 @@ impl<'a> Calibrator<'a> {
         interrupt_after: Option<usize>,
         progress: &'a mut (dyn FnMut(&str) + Send),
     ) -> Result<(Self, Vec<Packing>), RunError> {
-        create_dir(dir)?;
+        let lock = pericell_io::FolderLock::acquire(dir, "pericell calibrate")?;
         let (logged, log) = open_log(t, dir, resume)?;
         let pk = packings(t, dir, progress)?;
         let mut memo = HashMap::new();
@@ -83,6 +85,7 @@ impl<'a> Calibrator<'a> {
             used: 0,
             sweep: SweepOptions::default(),
             progress,
+            _lock: lock,
         };
         Ok((cal, pk.into_iter().map(|p| p.2).collect()))
     }

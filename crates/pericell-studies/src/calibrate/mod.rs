@@ -78,7 +78,7 @@ use summary::{summarize, Final};
 
 pub use crate::model::MicroParameters;
 pub use summary::{
-    achieved_rows, Achieved, CalibrationSummary, Limit, Orientations, StageSummary, TargetValue,
+    achieved_rows, Achieved, CalibrationStatus, CalibrationSummary, Limit, Orientations, StageSummary, TargetValue,
 };
 pub use targets::TargetsFile;
 

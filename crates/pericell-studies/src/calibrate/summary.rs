@@ -84,6 +84,19 @@ pub struct StageSummary {
     pub end: Option<SearchEnd>,
 }
 
+/// How a calibration ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CalibrationStatus {
+    /// Every target within its tolerance on the calibration packing.
+    Converged,
+    /// Every reachable target within tolerance, but some targets are limits
+    /// of the model (see `limits`).
+    Limits,
+    /// A reachable target is out of its tolerance.
+    NotConverged,
+}
+
 /// `calibration.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CalibrationSummary {
@@ -97,8 +110,11 @@ pub struct CalibrationSummary {
     pub targets: std::collections::BTreeMap<String, TargetValue>,
     /// Achieved per quantity.
     pub achieved: std::collections::BTreeMap<String, Achieved>,
-    /// Every active target within tolerance on the calibration packing.
+    /// Every reachable target within tolerance on the calibration packing.
     pub converged: bool,
+    /// `converged`, `limits` (reachable targets met, some unreachable) or
+    /// `not-converged`.
+    pub status: CalibrationStatus,
     /// Unreachable targets.
     pub limits: Vec<Limit>,
     /// Orientations.
@@ -280,11 +296,18 @@ pub(super) fn summarize(cal: &Calibrator<'_>, f: Final<'_>) -> CalibrationSummar
         );
         ach.insert(r.key.to_string(), a);
     }
+    let converged = converged(&targets, &ach);
+    let status = match (converged, cal.limits.is_empty()) {
+        (false, _) => CalibrationStatus::NotConverged,
+        (true, false) => CalibrationStatus::Limits,
+        (true, true) => CalibrationStatus::Converged,
+    };
     CalibrationSummary {
         version: CALIBRATION_VERSION,
         parameters: f.parameters,
         interaction_ratio: t.model.model.interaction_ratio,
-        converged: converged(&targets, &ach),
+        converged,
+        status,
         targets,
         achieved: ach,
         limits: cal.limits.clone(),

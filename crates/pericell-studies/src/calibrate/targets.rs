@@ -20,7 +20,7 @@
 //! tolerance is absolute. Weights (default 1) scale a target's share of the
 //! misfit `M = Σ w_i (r_i / tol_i)²`, `r_i` the relative error.
 
-use crate::experiment::config::{check_model, ConfigError};
+use crate::experiment::config::{check_model, parse_error, ConfigError};
 use crate::model::ModelConfig;
 use crate::params::{Param, POLYDISPERSITY, RADIUS};
 use serde::{Deserialize, Serialize};
@@ -319,24 +319,29 @@ impl TargetsFile {
 
     /// Parse and check targets text; `path` names it in errors.
     pub fn parse(text: &str, path: &Path) -> Result<Self, ConfigError> {
-        let t: Self = toml::from_str(text).map_err(|e| ConfigError::Parse {
-            path: path.to_path_buf(),
-            message: e.to_string().trim_end().replace('\n', " "),
-        })?;
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+        let t: Self = toml::from_str(text).map_err(|e| parse_error(path, &e))?;
         t.validate(path)?;
         Ok(t)
     }
 
-    /// Particles per cell: `particles`, or from `cell_size`, or 2000.
+    /// Particles per cell: `particles`, or from `cell_size`, or 2000
+    /// (checked by [`TargetsFile::validate`] to fit the machine).
     pub fn particles(&self) -> usize {
+        self.particle_count() as usize
+    }
+
+    /// [`TargetsFile::particles`] before the cast, so a huge `cell_size`
+    /// cannot overflow unnoticed.
+    fn particle_count(&self) -> f64 {
         match (self.model.particles, self.model.cell_size) {
-            (Some(n), _) => n,
+            (Some(n), _) => n as f64,
             (None, Some(c)) => {
                 let r = self.model.radius;
                 let v = 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
-                (ASSUMED_PACKING_FRACTION * c.powi(3) / v).round() as usize
+                (ASSUMED_PACKING_FRACTION * c.powi(3) / v).round()
             }
-            (None, None) => 2000,
+            (None, None) => 2000.0,
         }
     }
 
@@ -445,10 +450,10 @@ impl TargetsFile {
         check_model(path, &m.model)?;
         param(&RADIUS, m.radius)?;
         param(&POLYDISPERSITY, m.polydispersity)?;
-        if m.particles.is_some() && m.cell_size.is_some() {
+        if let (Some(_), Some(c)) = (m.particles, m.cell_size) {
             return Err(err(
                 "model.cell_size",
-                format!("{:?}", m.cell_size),
+                c.to_string(),
                 "give particles or cell_size, not both",
             ));
         }
@@ -461,19 +466,22 @@ impl TargetsFile {
                 ));
             }
         }
-        let n = self.particles();
-        if n < 100 {
+        let n = self.particle_count();
+        let key = if m.cell_size.is_some() {
+            "model.cell_size"
+        } else {
+            "model.particles"
+        };
+        if n < 100.0 {
             return Err(err(
-                if m.cell_size.is_some() {
-                    "model.cell_size"
-                } else {
-                    "model.particles"
-                },
+                key,
                 n.to_string(),
                 "the cell holds fewer than 100 particles: too small to represent a material \
                  (use at least 1000 for calibration)",
             ));
         }
+        pericell_core::resources::check_particles(n, m.model.interaction_ratio)
+            .map_err(|e| err(key, format!("{n:e} particles"), &e.to_string()))?;
         if m.seeds.is_empty() {
             return Err(err("model.seeds", "[]".into(), "give at least one seed"));
         }

@@ -294,7 +294,7 @@ impl Checker<'_> {
         ConfigError::Value {
             path: self.path.to_path_buf(),
             key: key.to_string(),
-            value: value.to_string(),
+            value: shorten(&value.to_string(), 40),
             reason: reason.into(),
         }
     }
@@ -307,11 +307,47 @@ impl Checker<'_> {
             .map_err(|r| self.bad(&format!("{table}.{}", param.key), v, r))
     }
 
-    fn packing(&self, p: &PackingConfig) -> Result<(), ConfigError> {
+    fn packing(&self, p: &PackingConfig, ir: f64) -> Result<(), ConfigError> {
         if p.file.is_none() {
             self.param("packing", &PARTICLES, p.particles as f64)?;
+            pericell_core::resources::check_particles(p.particles as f64, ir)
+                .map_err(|e| self.bad("packing.particles", p.particles, e.to_string()))?;
             self.param("packing", &RADIUS, p.radius)?;
             self.param("packing", &POLYDISPERSITY, p.polydispersity)?;
+        }
+        Ok(())
+    }
+
+    /// Keys that contradict each other, seen in the table as written
+    /// (defaults cannot contradict).
+    fn conflicts(&self, t: &toml::Table) -> Result<(), ConfigError> {
+        let table = |k: &str| t.get(k).and_then(|v| v.as_table());
+        if let Some(p) = table("packing") {
+            let generated = ["particles", "seed", "radius", "polydispersity"];
+            if let (true, Some(k)) = (
+                p.contains_key("file"),
+                generated.iter().find(|k| p.contains_key(**k)),
+            ) {
+                return Err(self.bad(
+                    &format!("packing.{k}"),
+                    p[*k].to_string(),
+                    "the packing is read from `file`, so it is not generated; remove this key \
+                     or `file`",
+                ));
+            }
+        }
+        if let Some(l) = table("loading") {
+            let preset = l.get("preset").and_then(|v| v.as_str()).unwrap_or("");
+            if l.contains_key("custom") && preset != "custom" {
+                return Err(self.bad(
+                    "loading.custom",
+                    "given",
+                    format!(
+                        "[loading.custom] is only read with preset = \"custom\" (the preset is \
+                         \"{preset}\"); remove the table or set the preset"
+                    ),
+                ));
+            }
         }
         Ok(())
     }
@@ -365,6 +401,17 @@ impl Checker<'_> {
                 "must be at least 1000 (quasi-static runs need 10⁵–10⁷)",
             ));
         }
+        let steps = l.final_strain * l.steps_per_unit_strain;
+        if steps < 100.0 {
+            return Err(self.bad(
+                "loading.steps_per_unit_strain",
+                l.steps_per_unit_strain,
+                format!(
+                    "final_strain × steps_per_unit_strain gives {steps:.0} steps; a run needs at \
+                     least 100 (quasi-static runs take 10⁵–10⁷ steps per unit strain)"
+                ),
+            ));
+        }
         if !(0.0..1.0).contains(&l.stop_fraction) {
             return Err(self.bad(
                 "loading.stop_fraction",
@@ -410,16 +457,26 @@ impl Checker<'_> {
             ));
         }
         for (k, comp) in c.components.iter().enumerate() {
-            let ok = !comp.knots.is_empty()
-                && comp.knots.windows(2).all(|w| w[1][0] > w[0][0])
-                && comp.knots.iter().flatten().all(|v| v.is_finite());
-            if !ok {
-                return Err(self.bad(
-                    &format!("loading.custom.components[{k}].knots"),
-                    format!("{:?}", comp.knots),
-                    "need at least one [progress, value] pair, progress strictly increasing",
-                ));
+            let key = format!("loading.custom.components[{k}].knots");
+            let knots = format!("{:?}", comp.knots);
+            if comp.knots.is_empty() {
+                return Err(self.bad(&key, knots, "give at least one [progress, value] pair"));
             }
+            if !comp.knots.iter().flatten().all(|v| v.is_finite()) {
+                return Err(self.bad(&key, knots, "every progress and value must be a number"));
+            }
+            if !comp.knots.windows(2).all(|w| w[1][0] > w[0][0]) {
+                return Err(self.bad(&key, knots, "the progress must increase from knot to knot"));
+            }
+        }
+        if c.components.iter().all(|comp| comp.kind == ComponentKind::Stress) {
+            return Err(self.bad(
+                "loading.custom.components",
+                "six stresses",
+                "at least one component must be a strain: a path of prescribed stresses only \
+                 has nothing that drives it past a peak (use kind = \"strain\" for the driving \
+                 component)",
+            ));
         }
         if let Some(b) = c.basis {
             let q = nalgebra::Matrix6::from_fn(|i, j| b[i][j]);
@@ -436,6 +493,30 @@ impl Checker<'_> {
         }
         Ok(())
     }
+}
+
+/// A TOML error on one line, long tokens cut.
+pub(crate) fn parse_error(path: &Path, e: &toml::de::Error) -> ConfigError {
+    let one_line = e.to_string().replace('\n', " ");
+    let words: Vec<String> = one_line
+        .split_whitespace()
+        .map(|w| shorten(w, 60))
+        .collect();
+    ConfigError::Parse {
+        path: path.to_path_buf(),
+        message: shorten(&words.join(" "), 400),
+    }
+}
+
+/// `s` cut to about `max` characters, the middle left out.
+pub(crate) fn shorten(s: &str, max: usize) -> String {
+    let n = s.chars().count();
+    if n <= max {
+        return s.to_string();
+    }
+    let head: String = s.chars().take(max / 2).collect();
+    let tail: String = s.chars().skip(n - max / 2).collect();
+    format!("{head}…({} characters)…{tail}", n - max)
 }
 
 /// Checks a `[model]` table: the interaction ratio, the law (by the law
@@ -476,10 +557,10 @@ impl RunConfig {
 
     /// Parse and check config text; `path` only labels errors.
     pub fn parse(text: &str, path: &Path) -> Result<Self, ConfigError> {
-        let cfg: RunConfig = toml::from_str(text).map_err(|e| ConfigError::Parse {
-            path: path.to_path_buf(),
-            message: e.to_string().replace('\n', " ").trim().to_string(),
-        })?;
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+        let cfg: RunConfig = toml::from_str(text).map_err(|e| parse_error(path, &e))?;
+        let table: toml::Table = toml::from_str(text).map_err(|e| parse_error(path, &e))?;
+        Checker { path }.conflicts(&table)?;
         cfg.validate(path)?;
         Ok(cfg)
     }
@@ -494,8 +575,8 @@ impl RunConfig {
                 "this pericell reads config version 1",
             ));
         }
-        c.packing(&self.packing)?;
         c.model(&self.model)?;
+        c.packing(&self.packing, self.model.interaction_ratio)?;
         c.loading(&self.loading)?;
         c.engine_params(&self.model, &self.engine)?;
         if self.output.every == 0 {

@@ -261,6 +261,32 @@ impl Observer for CurvePlot {
     }
 }
 
+/// Every file name a run writes into its folder.
+pub fn run_files() -> Vec<String> {
+    let mut names: Vec<String> = ["series.csv", "summary.json", "stress-strain.png", "stress-strain.svg"]
+        .map(String::from)
+        .to_vec();
+    for when in ["peak", "end"] {
+        for what in ["particles.vtu", "bonds.vtu", "cell.vtu", "bonds.csv"] {
+            names.push(format!("{when}-{what}"));
+        }
+    }
+    names
+}
+
+/// Removes the files of an earlier run from `dir`, so a rerun into the
+/// same folder leaves only its own (a run without a peak writes no
+/// `peak-*` files, for instance).
+pub fn clear_previous(dir: &Path) -> Result<(), RunError> {
+    for name in run_files() {
+        let f = dir.join(name);
+        if f.is_file() {
+            std::fs::remove_file(&f).map_err(crate::error::io_err("remove", &f))?;
+        }
+    }
+    Ok(())
+}
+
 /// The observers a config's `[output]` asks for, writing into `dir`, in
 /// the order their files are listed: series, VTK, plot.
 pub fn standard_observers(cfg: &RunConfig, dir: &Path) -> Result<Vec<Box<dyn Observer>>, RunError> {

@@ -4,12 +4,12 @@
 
 use super::{
     config::RunConfig,
-    observe::{standard_observers, EngineView, Observer},
+    observe::{clear_previous, standard_observers, EngineView, Observer},
     path::{drive_of, path_of},
-    summary::{RunStats, RunSummary, StopReason},
+    summary::{RunStats, RunSummary, StopReason, KINETIC_RATIO_LIMIT, LATERAL_LIMIT},
 };
 use crate::{
-    error::{create_dir, RunError},
+    error::RunError,
     model::{LawFamily, WithLaw},
 };
 use pericell_core::{
@@ -22,7 +22,7 @@ use pericell_core::{
     tensor::{strain_to_voigt, voigt_to_strain, Voigt6},
     BondNetwork, Packing, PackingSpec, Vec3,
 };
-use pericell_io::{read_spherepack, write_json, SeriesRow};
+use pericell_io::{read_spherepack, write_json, FolderLock, SeriesRow};
 use std::path::Path;
 use std::time::Instant;
 
@@ -64,7 +64,8 @@ pub fn load_packing(cfg: &RunConfig) -> Result<Packing, RunError> {
     Ok(packing)
 }
 
-/// Runs `cfg` into `out` (created if needed) with the outputs its
+/// Runs `cfg` into `out` (created if needed; locked against other
+/// processes; the files of an earlier run removed) with the outputs its
 /// `[output]` asks for, and writes `out/summary.json`. The whole run goes
 /// on a thread of the rayon pool, so its steps' passes do not hand work
 /// over to the pool from outside at every step.
@@ -81,7 +82,8 @@ pub fn run_simulation(
     out: &Path,
     progress: &mut (dyn FnMut(&RunProgress) + Send),
 ) -> Result<RunSummary, RunError> {
-    create_dir(out)?;
+    let _lock = FolderLock::acquire(out, "pericell run")?;
+    clear_previous(out)?;
     let mut observers = standard_observers(cfg, out)?;
     let summary = run_observed(cfg, &mut observers, progress)?;
     write_json(out.join("summary.json"), &summary)?;
@@ -114,7 +116,7 @@ struct Simulation<'a> {
 impl WithLaw for Simulation<'_> {
     type Output = Result<RunSummary, RunError>;
     fn run<F: LawFamily>(self, p: &F::Params) -> Self::Output {
-        let law = F::law(p).map_err(|e| RunError::InvalidStudy {
+        let law = F::law(p).map_err(|e| RunError::InvalidRun {
             reason: format!("model.{}: {}", e.key, e.reason),
         })?;
         simulate(self.cfg, law, self.observers, self.progress)
@@ -130,6 +132,16 @@ fn build_engine<L: BondLaw>(
     law: L,
 ) -> Result<(Engine<L>, Voigt6, usize), RunError> {
     let network = BondNetwork::build(packing, cfg.model.interaction_ratio)?;
+    if network.bonds.is_empty() {
+        return Err(RunError::InvalidRun {
+            reason: format!(
+                "the packing has no bonds at interaction_ratio = {} (no two spheres are closer \
+                 than I_r (r_i + r_j)): nothing would carry load; raise model.interaction_ratio \
+                 or check the packing",
+                cfg.model.interaction_ratio
+            ),
+        });
+    }
     let (eb, gb) = law.moduli();
     let mut engine = Engine::new(packing, &network, law, cfg.engine_params())?;
     let l = &cfg.loading;
@@ -175,6 +187,7 @@ fn simulate<L: BondLaw>(
     let t0 = Instant::now();
     let packing = load_packing(cfg)?;
     let (mut engine, c0, bonds) = build_engine(cfg, &packing, law)?;
+    let unbonded = unbonded_particles(&engine);
     let path = path_of(cfg);
     let (drive, slope) = drive_of(&path, cfg.loading.preset);
     let mut ctrl = MixedControl::new(path, &c0, ControlParams::default());
@@ -198,6 +211,7 @@ fn simulate<L: BondLaw>(
             .map(|k| (b[k] - ctrl.target(k, t).0).abs())
             .fold(0.0, f64::max);
         let (raised, post_peak) = stats.update(drive_strain, drive_stress, lateral);
+        stats.energies(&rep.energies, raised, post_peak);
         if raised && rep.step >= peak_step + every {
             let view = EngineView {
                 engine: &engine,
@@ -210,7 +224,9 @@ fn simulate<L: BondLaw>(
         }
         let reason = if t >= l.final_strain - 0.5 * dt_progress {
             Some(StopReason::FinalStrain)
-        } else if l.stop_fraction > 0.0 && post_peak && drive_stress <= l.stop_fraction * stats.peak
+        } else if l.stop_fraction > 0.0
+            && post_peak
+            && drive_stress <= l.stop_fraction * stats.peak
         {
             Some(StopReason::PostPeak)
         } else if rep.step >= l.max_steps as u64 {
@@ -236,38 +252,16 @@ fn simulate<L: BondLaw>(
             break (rep, r);
         }
     };
-    tracing::info!(
-        steps = rep.step,
-        stop = stop.name(),
-        peak = stats.peak,
-        "run ended"
-    );
-    let e = rep.energies;
-    let volume = packing.cell().volume();
-    let mut summary = RunSummary {
-        preset: l.preset,
-        orientation: l.orientation,
-        rotation_axis: l.rotation_axis,
+    tracing::info!(steps = rep.step, stop = stop.name(), peak = stats.peak, "run ended");
+    let end = End {
+        rep,
+        stop,
+        volume: packing.cell().volume(),
         particles: packing.len(),
         bonds,
-        peak_stress: stats.peak,
-        peak_strain: stats.peak_strain,
-        strain_at_50_post_peak: stats.at50,
-        strain_at_20_post_peak: stats.at20,
-        dissipated_energy_density: (e.damage + e.plastic) / volume,
-        damping_energy_density: e.damping / volume,
-        external_work_density: e.external_work / volume,
-        energy_balance_error: e.balance_error(),
-        max_lateral_before_peak: stats.relative(stats.lateral_before),
-        max_lateral_after_peak: stats.relative(stats.lateral_after),
-        initial_modulus: stats.initial_modulus(),
-        steps: rep.step,
-        dt: rep.dt,
-        stop,
-        seconds: 0.0,
-        broken_bonds: rep.counts.broken,
-        files: Vec::new(),
+        unbonded,
     };
+    let mut summary = summary_of(cfg, &stats, &end);
     let view = EngineView {
         engine: &engine,
         radii: &radii,
@@ -278,4 +272,84 @@ fn simulate<L: BondLaw>(
     }
     summary.seconds = t0.elapsed().as_secs_f64();
     Ok(summary)
+}
+
+/// Particles of the engine without a bond.
+fn unbonded_particles<L: BondLaw>(engine: &Engine<L>) -> usize {
+    let mut bonded = vec![false; engine.particles().len()];
+    for b in engine.bonds() {
+        bonded[b.i as usize] = true;
+        bonded[b.j as usize] = true;
+    }
+    bonded.iter().filter(|b| !**b).count()
+}
+
+/// How a run ended.
+struct End {
+    rep: StepReport,
+    stop: StopReason,
+    volume: f64,
+    particles: usize,
+    bonds: usize,
+    unbonded: usize,
+}
+
+/// The summary of a finished run (files and wall time still empty), with
+/// its verdict and warnings.
+fn summary_of(cfg: &RunConfig, stats: &RunStats, end: &End) -> RunSummary {
+    let (e, l) = (&end.rep.energies, &cfg.loading);
+    let (quasi_static, needed) = stats.verdict(l.steps_per_unit_strain);
+    let mut warnings = Vec::new();
+    if let Some(n) = needed {
+        warnings.push(format!(
+            "not quasi-static before the peak (kinetic/external work up to {:.2e}, lateral \
+             stress error up to {:.2e} of the peak; limits {KINETIC_RATIO_LIMIT} and \
+             {LATERAL_LIMIT}): the results are not those of the material; raise \
+             loading.steps_per_unit_strain from {:e} to about {n:e}",
+            stats.kinetic_ratio(),
+            stats.relative(stats.lateral_before),
+            l.steps_per_unit_strain
+        ));
+    }
+    if end.unbonded > 0 {
+        warnings.push(format!(
+            "{} of {} particles have no bond at interaction_ratio = {}: they take no part in \
+             the response; raise the interaction ratio or check the packing",
+            end.unbonded, end.particles, cfg.model.interaction_ratio
+        ));
+    }
+    for w in &warnings {
+        tracing::warn!("{w}");
+    }
+    RunSummary {
+        preset: l.preset,
+        orientation: l.orientation,
+        rotation_axis: l.rotation_axis,
+        particles: end.particles,
+        bonds: end.bonds,
+        peak_stress: stats.peak,
+        peak_strain: stats.peak_strain,
+        strain_at_50_post_peak: stats.at50,
+        strain_at_20_post_peak: stats.at20,
+        dissipated_energy_density: (e.damage + e.plastic) / end.volume,
+        damping_energy_density: e.damping / end.volume,
+        external_work_density: e.external_work / end.volume,
+        energy_balance_error: e.balance_error(),
+        max_lateral_before_peak: stats.relative(stats.lateral_before),
+        max_lateral_after_peak: stats.relative(stats.lateral_after),
+        initial_modulus: stats.initial_modulus(),
+        steps: end.rep.step,
+        dt: end.rep.dt,
+        stop: end.stop,
+        seconds: 0.0,
+        broken_bonds: end.rep.counts.broken,
+        kinetic_ratio_before_peak: stats.kinetic_ratio(),
+        peak_kinetic_ratio: stats.kinetic_stored,
+        damping_share_after_peak: stats.damping_share(e),
+        quasi_static,
+        needed_steps_per_unit_strain: needed,
+        unbonded_particles: end.unbonded,
+        warnings,
+        files: Vec::new(),
+    }
 }

@@ -2,6 +2,7 @@
 //! statistics it is built from ([`RunStats`]).
 
 use super::config::Preset;
+use pericell_core::dem::Energies;
 use pericell_io::IoError;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -76,9 +77,51 @@ pub struct RunSummary {
     pub seconds: f64,
     /// Broken bonds at the end.
     pub broken_bonds: u64,
+    /// Largest kinetic energy before the peak over the external work done up
+    /// to the peak: how far from quasi-static the loading is (≪ 1 when
+    /// quasi-static).
+    #[serde(default)]
+    pub kinetic_ratio_before_peak: f64,
+    /// Largest kinetic over stored energy during the whole run (the snap at
+    /// the peak shows here).
+    #[serde(default)]
+    pub peak_kinetic_ratio: f64,
+    /// Damping work over all dissipation (damage + slip + damping) after
+    /// the peak; `None` without a post-peak branch.
+    #[serde(default)]
+    pub damping_share_after_peak: Option<f64>,
+    /// The verdict: the run was quasi-static before the peak
+    /// (`kinetic_ratio_before_peak` ≤ [`KINETIC_RATIO_LIMIT`] and
+    /// `max_lateral_before_peak` ≤ [`LATERAL_LIMIT`]).
+    #[serde(default = "yes")]
+    pub quasi_static: bool,
+    /// When not quasi-static: the loading rate (steps per unit strain) that
+    /// would be, estimated from the measured ratios.
+    #[serde(default)]
+    pub needed_steps_per_unit_strain: Option<f64>,
+    /// Particles without a bond (they take no part in the response).
+    #[serde(default)]
+    pub unbonded_particles: usize,
+    /// What a reader of this run should know (also printed on stderr).
+    #[serde(default)]
+    pub warnings: Vec<String>,
     /// Files written.
     pub files: Vec<PathBuf>,
 }
+
+fn yes() -> bool {
+    true
+}
+
+/// Largest kinetic energy before the peak over the external work up to the
+/// peak of a quasi-static run. On the bundled cell in tension it is 1e-3 at
+/// 1e6 steps per unit strain (peak 2 % above the slow limit), 2e-4 at 1e7
+/// (0.3 %), 5e-5 at 2e7 (0.1 %).
+pub const KINETIC_RATIO_LIMIT: f64 = 1e-3;
+
+/// Largest error of a stress-controlled component before the peak of a
+/// quasi-static run, over the peak.
+pub const LATERAL_LIMIT: f64 = 0.01;
 
 /// The summary of a finished run in `dir`, if there is one.
 pub fn read_summary(dir: &Path) -> Result<Option<RunSummary>, IoError> {
@@ -101,6 +144,14 @@ pub(crate) struct RunStats {
     pub lateral_after: f64,
     /// `(driving strain, driving stress)` of every recorded row.
     pub curve: Vec<(f64, f64)>,
+    /// Largest K before the peak (J).
+    pub kinetic_before: f64,
+    /// Largest K/U.
+    pub kinetic_stored: f64,
+    /// Energies when the peak was last raised.
+    pub at_peak: Energies,
+    /// Whether the run went past the peak.
+    pub past_peak: bool,
 }
 
 impl RunStats {
@@ -126,6 +177,52 @@ impl RunStats {
             }
         }
         (raised, post_peak)
+    }
+
+    /// Updates the energy ratios with a step's energies.
+    pub fn energies(&mut self, e: &Energies, raised: bool, post_peak: bool) {
+        if raised {
+            self.at_peak = *e;
+        }
+        self.past_peak |= post_peak;
+        if !post_peak {
+            self.kinetic_before = self.kinetic_before.max(e.kinetic);
+        }
+        if e.stored > 0.0 {
+            self.kinetic_stored = self.kinetic_stored.max(e.kinetic / e.stored);
+        }
+    }
+
+    /// Damping work over all dissipation after the peak.
+    pub fn damping_share(&self, end: &Energies) -> Option<f64> {
+        let p = &self.at_peak;
+        let damping = end.damping - p.damping;
+        let all = damping + (end.damage - p.damage) + (end.plastic - p.plastic);
+        (self.past_peak && all > 0.0).then(|| damping / all)
+    }
+
+    /// The largest kinetic energy before the peak over the external work
+    /// up to the peak (0 without work).
+    pub fn kinetic_ratio(&self) -> f64 {
+        let w = self.at_peak.external_work;
+        if w > 0.0 {
+            self.kinetic_before / w
+        } else {
+            0.0
+        }
+    }
+
+    /// Whether the run was quasi-static before the peak, and else a rate
+    /// that would be: the measured excess squared (K falls faster than the
+    /// rate, but not always as its square), to the next power of ten.
+    pub fn verdict(&self, steps_per_unit_strain: f64) -> (bool, Option<f64>) {
+        let lateral = self.relative(self.lateral_before);
+        let factor = (self.kinetic_ratio() / KINETIC_RATIO_LIMIT).max(lateral / LATERAL_LIMIT);
+        if factor <= 1.0 {
+            return (true, None);
+        }
+        let needed = steps_per_unit_strain * factor * factor;
+        (false, Some(10f64.powf(needed.log10().ceil())))
     }
 
     /// Secant modulus at the first recorded point above 10 % of the peak.

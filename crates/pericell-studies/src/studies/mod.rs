@@ -21,7 +21,7 @@ mod cli;
 #[cfg(feature = "cli")]
 pub use cli::{CommonArgs, StudyArgs, StudyCommand, StudyVisitor};
 
-use crate::error::{create_dir, RunError};
+use crate::error::RunError;
 use crate::sweep::{run_sweep, MemberResult, SweepMember, SweepOptions, SweepProgress};
 use pericell_io::write_json;
 use serde::Serialize;
@@ -104,7 +104,7 @@ pub fn run_study<S: Study>(
     sweep: &SweepOptions,
     progress: &mut (dyn FnMut(&StudyProgress) + Send),
 ) -> Result<StudyOutcome<S::Report>, RunError> {
-    create_dir(dir)?;
+    let _lock = pericell_io::FolderLock::acquire(dir, &format!("pericell study {}", study.name()))?;
     let members = study.members()?;
     let results = if members.is_empty() {
         Vec::new()

@@ -367,6 +367,7 @@ pub fn run_sweep(
     progress: &mut (dyn FnMut(&SweepProgress) + Send),
 ) -> Result<SweepResult, RunError> {
     let executor = &options.executor;
+    let _lock = pericell_io::FolderLock::acquire(dir, "a pericell sweep")?;
     let manifest = prepare_sweep(members, dir, executor.name())?;
     let total = members.len();
     let configs: Vec<RunConfig> = manifest
