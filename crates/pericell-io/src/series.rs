@@ -3,8 +3,10 @@
 //! written with [`TableWriter`] and read back with the `csv` crate by
 //! column name, so every reader and writer shares one list of columns.
 //!
-//! Units are SI: strains are dimensionless (engineering shears), stresses
-//! in Pa, energies in J (whole cell), `dt` and `time` in s.
+//! Units are SI and written into the column names of dimensional
+//! quantities (`stress_xx_Pa`, `kinetic_J`, `dt_s`, `x_m`): strains are
+//! dimensionless (engineering shears), stresses in Pa, energies in J (whole
+//! cell), times in s.
 
 use crate::error::IoError;
 use crate::table::TableWriter;
@@ -64,27 +66,27 @@ pub const SERIES_COLUMNS: [&str; 29] = [
     "strain_yz",
     "strain_zx",
     "strain_xy",
-    "stress_xx",
-    "stress_yy",
-    "stress_zz",
-    "stress_yz",
-    "stress_zx",
-    "stress_xy",
+    "stress_xx_Pa",
+    "stress_yy_Pa",
+    "stress_zz_Pa",
+    "stress_yz_Pa",
+    "stress_zx_Pa",
+    "stress_xy_Pa",
     "drive_strain",
-    "drive_stress",
+    "drive_stress_Pa",
     "intact",
     "damaged",
     "broken",
-    "external_work",
-    "stored",
-    "damage_dissipation",
-    "plastic_work",
-    "damping_work",
-    "kinetic",
+    "external_work_J",
+    "stored_J",
+    "damage_dissipation_J",
+    "plastic_work_J",
+    "damping_work_J",
+    "kinetic_J",
     "balance_error",
     "unbalanced",
-    "dt",
-    "time",
+    "dt_s",
+    "time_s",
 ];
 
 impl SeriesRow {
@@ -204,17 +206,20 @@ pub fn read_series(path: impl AsRef<Path>) -> Result<Vec<SeriesRow>, IoError> {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct BondPoint {
     /// Midpoint x (m).
+    #[serde(rename = "x_m")]
     pub x: f64,
     /// Midpoint y (m).
+    #[serde(rename = "y_m")]
     pub y: f64,
     /// Midpoint z (m).
+    #[serde(rename = "z_m")]
     pub z: f64,
     /// Damage ω.
     pub damage: f64,
 }
 
 /// Column names of the bond-midpoint tables.
-pub const BOND_POINT_COLUMNS: [&str; 4] = ["x", "y", "z", "damage"];
+pub const BOND_POINT_COLUMNS: [&str; 4] = ["x_m", "y_m", "z_m", "damage"];
 
 /// Every row of a table whose header names the fields of `T` (extra
 /// columns are ignored).
@@ -279,7 +284,7 @@ mod tests {
         w.write_row(&[1.0, 2.0, 3.0, 0.5]).unwrap();
         let p: Vec<BondPoint> = read_table(&t).unwrap();
         assert_eq!(p[0].damage, 0.5);
-        std::fs::write(&t, "x,y\n1,zz\n").unwrap();
+        std::fs::write(&t, "x_m,y_m\n1,zz\n").unwrap();
         let e = read_table::<BondPoint>(&t).unwrap_err().to_string();
         assert!(e.contains("bonds.csv:2"), "{e}");
         let _ = std::fs::remove_dir_all(dir);

@@ -187,7 +187,9 @@ fn check_geometry(p: &Packing, lines: &[usize]) -> Result<(), (usize, SpherePack
     let r = p.radii();
     let ratio = p.radius_ratio();
     if ratio > MAX_RADIUS_RATIO {
-        let small = (0..r.len()).min_by(|&a, &b| r[a].total_cmp(&r[b])).unwrap_or(0);
+        let small = (0..r.len())
+            .min_by(|&a, &b| r[a].total_cmp(&r[b]))
+            .unwrap_or(0);
         let problem = SpherePackProblem::RadiusRatio {
             ratio,
             max: MAX_RADIUS_RATIO,

@@ -112,6 +112,11 @@ fn round_trip_recovers_responses_and_resume_equals_an_uninterrupted_run() {
     }
     // Without --resume the folder is refused.
     assert!(run_calibration(&b, &dir, &CalibrateOptions::default(), &mut quiet()).is_err());
+    // The folder is moved before it is resumed: nothing in it names its
+    // old place.
+    let moved = root.join("b-resumed-moved");
+    std::fs::rename(&dir, &moved).unwrap();
+    let dir = moved;
     let resume = CalibrateOptions {
         resume: true,
         interrupt_after: None,
@@ -125,9 +130,10 @@ fn round_trip_recovers_responses_and_resume_equals_an_uninterrupted_run() {
         assert_eq!(x.parameters, y.parameters);
         assert_eq!(x.responses, y.responses);
     }
-    // Other targets in the same folder are refused.
+    // Other targets in the same folder are refused, naming what changed.
     let other = targets(e * 1.1, nu, ft, fc, gf, "");
-    assert!(run_calibration(&other, &dir, &resume, &mut quiet()).is_err());
+    let err = run_calibration(&other, &dir, &resume, &mut quiet()).unwrap_err();
+    assert!(err.to_string().contains("targets.young"), "{err}");
 }
 
 #[test]

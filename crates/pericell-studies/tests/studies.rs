@@ -89,8 +89,8 @@ fn orientation_study_writes_its_outputs_and_picks_an_included_angle() {
     let lines: Vec<&str> = csv.lines().collect();
     assert_eq!(
         lines[0],
-        "angle,peak_stress,peak_strain,strain_at_50_post_peak,strain_at_20_post_peak,\
-         dissipated_energy_density,energy_balance_error,steps,stop,included"
+        "angle_deg,peak_stress_Pa,peak_strain,strain_at_50_post_peak,strain_at_20_post_peak,\
+         dissipated_energy_density_J_per_m3,energy_balance_error,steps,stop,included"
     );
     assert_eq!(lines.len(), 3);
     assert!(lines[1].starts_with("0,") && lines[2].starts_with("45,"));

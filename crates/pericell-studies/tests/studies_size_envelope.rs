@@ -93,7 +93,7 @@ fn envelope_is_closed_symmetric_and_written() {
     assert!(!dir.join("packing-1.txt").exists());
     let j = json(&dir.join("envelope.json"));
     assert_eq!(j["sets"].as_array().unwrap().len(), 2);
-    let (angles, _) = columns(&dir.join("envelope.csv"), "angle", "peak_stress");
+    let (angles, _) = columns(&dir.join("envelope.csv"), "angle_deg", "peak_stress_Pa");
     assert_eq!(angles.len(), 16);
 
     for s in &report.sets {
@@ -217,7 +217,11 @@ fn size_study_writes_its_outputs_and_the_elastic_branch_is_size_independent() {
     assert!(rel(c.cell_edge.unwrap(), a.cell_edge.unwrap()) < 0.02);
     assert!(rel(c.cell_over_radius.unwrap(), b.cell_over_radius.unwrap()) < 0.02);
     assert!(b.cell_edge.unwrap() > a.cell_edge.unwrap());
-    let (particles, _) = columns(&dir.join("size.csv"), "particles", "fracture_energy");
+    let (particles, _) = columns(
+        &dir.join("size.csv"),
+        "particles",
+        "fracture_energy_J_per_m2",
+    );
     assert_eq!(particles, vec![200.0, 400.0, 400.0]);
     for r in &report.results {
         assert!(

@@ -67,7 +67,11 @@ pub struct ElasticArgs {
     #[arg(long = "target-E", requires = "target_nu")]
     target_e: Option<f64>,
     /// Target Poisson's ratio ν (needs --target-E).
-    #[arg(long = "target-nu", requires = "target_e", allow_negative_numbers = true)]
+    #[arg(
+        long = "target-nu",
+        requires = "target_e",
+        allow_negative_numbers = true
+    )]
     target_nu: Option<f64>,
     /// Plot E/E_b and ν against G_b/E_b (Figs. 6–7), PNG or SVG; the table
     /// goes to the same path with extension .csv.

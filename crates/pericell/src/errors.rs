@@ -56,10 +56,13 @@ fn cut(s: &str, max: usize) -> String {
 pub fn as_json(e: &anyhow::Error, usage: bool) -> Value {
     let mut o = json!({ "message": one_line(e), "kind": if usage { "usage" } else { kind(e) } });
     for cause in e.chain() {
-        let config = cause.downcast_ref::<ConfigError>().or(match cause.downcast_ref::<RunError>() {
-            Some(RunError::Config(c)) => Some(c),
-            _ => None,
-        });
+        let config =
+            cause
+                .downcast_ref::<ConfigError>()
+                .or(match cause.downcast_ref::<RunError>() {
+                    Some(RunError::Config(c)) => Some(c),
+                    _ => None,
+                });
         if let Some(ConfigError::Value { key, path, .. }) = config {
             o["key"] = json!(key);
             o["file"] = json!(path);

@@ -105,7 +105,11 @@ where
         event: &tracing::Event<'_>,
     ) -> std::fmt::Result {
         let level = event.metadata().level().as_str().to_lowercase();
-        let level = if level == "warn" { "warning".into() } else { level };
+        let level = if level == "warn" {
+            "warning".into()
+        } else {
+            level
+        };
         write!(w, "{level}: ")?;
         ctx.field_format().format_fields(w.by_ref(), event)?;
         writeln!(w)
@@ -131,7 +135,11 @@ fn main() {
         }
         Err(e) => {
             let first = e.to_string();
-            let first = first.lines().next().unwrap_or("").trim_start_matches("error: ");
+            let first = first
+                .lines()
+                .next()
+                .unwrap_or("")
+                .trim_start_matches("error: ");
             let msg = format!("{first} (see `pericell --help` or `pericell <command> --help`)");
             (Err(anyhow::anyhow!(msg)), true)
         }

@@ -404,12 +404,21 @@ recheck_orientation = false
         .arg("--json")
         .output()
         .unwrap();
+    // Three evaluations rarely reach every target: exit 3 says so, and
+    // `status` tells which.
+    let code = out.status.code();
     assert!(
-        out.status.success(),
+        code == Some(0) || code == Some(3),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let v = json(&out);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    assert_eq!(
+        code == Some(0),
+        v["status"] == "converged",
+        "{}",
+        v["status"]
+    );
     for k in [
         "parameters",
         "achieved",

@@ -1,5 +1,6 @@
 //! Integration tests of pericell-io: one binary, one module per file kind.
 
+mod fuzz;
 mod meta_table;
 mod plot;
 mod spherepack;

@@ -45,11 +45,18 @@ fn assert_bitwise(a: &Packing, b: &Packing) {
 #[test]
 fn coincident_spheres_and_absurd_radius_ratios_name_their_lines() {
     let text = "##PERIODIC:: 1 1 1\n0.1 0.1 0.1 0.1\n0.5 0.5 0.5 0.1\n0.1 0.1 0.1 0.1\n";
-    let e = parse_spherepack(text, Path::new("c.txt")).unwrap_err().to_string();
+    let e = parse_spherepack(text, Path::new("c.txt"))
+        .unwrap_err()
+        .to_string();
     assert!(e.starts_with("c.txt:4:") && e.contains("line 2"), "{e}");
     let text = "\u{feff}##PERIODIC:: 1 1 1\n0.1 0.1 0.1 0.1\n0.5 0.5 0.5 1e-7\n";
-    let e = parse_spherepack(text, Path::new("r.txt")).unwrap_err().to_string();
-    assert!(e.starts_with("r.txt:3:") && e.contains("times the smallest"), "{e}");
+    let e = parse_spherepack(text, Path::new("r.txt"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.starts_with("r.txt:3:") && e.contains("times the smallest"),
+        "{e}"
+    );
     // A byte-order mark is skipped.
     let ok = "\u{feff}##PERIODIC:: 1 1 1\n0.1 0.1 0.1 0.1\n0.5 0.5 0.5 0.1\n";
     assert_eq!(parse_spherepack(ok, Path::new("b.txt")).unwrap().len(), 2);

@@ -78,7 +78,8 @@ use summary::{summarize, Final};
 
 pub use crate::model::MicroParameters;
 pub use summary::{
-    achieved_rows, Achieved, CalibrationStatus, CalibrationSummary, Limit, Orientations, StageSummary, TargetValue,
+    achieved_rows, Achieved, CalibrationStatus, CalibrationSummary, Limit, Orientations,
+    StageSummary, TargetValue,
 };
 pub use targets::TargetsFile;
 

@@ -469,7 +469,10 @@ impl Checker<'_> {
                 return Err(self.bad(&key, knots, "the progress must increase from knot to knot"));
             }
         }
-        if c.components.iter().all(|comp| comp.kind == ComponentKind::Stress) {
+        if c.components
+            .iter()
+            .all(|comp| comp.kind == ComponentKind::Stress)
+        {
             return Err(self.bad(
                 "loading.custom.components",
                 "six stresses",

@@ -263,9 +263,14 @@ impl Observer for CurvePlot {
 
 /// Every file name a run writes into its folder.
 pub fn run_files() -> Vec<String> {
-    let mut names: Vec<String> = ["series.csv", "summary.json", "stress-strain.png", "stress-strain.svg"]
-        .map(String::from)
-        .to_vec();
+    let mut names: Vec<String> = [
+        "series.csv",
+        "summary.json",
+        "stress-strain.png",
+        "stress-strain.svg",
+    ]
+    .map(String::from)
+    .to_vec();
     for when in ["peak", "end"] {
         for what in ["particles.vtu", "bonds.vtu", "cell.vtu", "bonds.csv"] {
             names.push(format!("{when}-{what}"));

@@ -224,9 +224,7 @@ fn simulate<L: BondLaw>(
         }
         let reason = if t >= l.final_strain - 0.5 * dt_progress {
             Some(StopReason::FinalStrain)
-        } else if l.stop_fraction > 0.0
-            && post_peak
-            && drive_stress <= l.stop_fraction * stats.peak
+        } else if l.stop_fraction > 0.0 && post_peak && drive_stress <= l.stop_fraction * stats.peak
         {
             Some(StopReason::PostPeak)
         } else if rep.step >= l.max_steps as u64 {
@@ -252,7 +250,12 @@ fn simulate<L: BondLaw>(
             break (rep, r);
         }
     };
-    tracing::info!(steps = rep.step, stop = stop.name(), peak = stats.peak, "run ended");
+    tracing::info!(
+        steps = rep.step,
+        stop = stop.name(),
+        peak = stats.peak,
+        "run ended"
+    );
     let end = End {
         rep,
         stop,

@@ -336,7 +336,7 @@ fn write_isotropy(rows: &[IsotropyRow], dir: &Path) -> Result<PathBuf, RunError>
     let mut t = TableWriter::create(
         &path,
         &[
-            "angle",
+            "angle_deg",
             "Ex_over_Eb",
             "Ey_over_Eb",
             "Ez_over_Eb",

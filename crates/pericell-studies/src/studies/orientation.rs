@@ -365,12 +365,12 @@ fn write_table(report: &OrientationReport, dir: &Path) -> Result<PathBuf, RunErr
     let mut t = TableWriter::create(
         &path,
         &[
-            "angle",
-            "peak_stress",
+            "angle_deg",
+            "peak_stress_Pa",
             "peak_strain",
             "strain_at_50_post_peak",
             "strain_at_20_post_peak",
-            "dissipated_energy_density",
+            "dissipated_energy_density_J_per_m3",
             "energy_balance_error",
             "steps",
             "stop",
