@@ -210,7 +210,7 @@ fn contradicting_or_empty_inputs_name_their_key() {
             "packing.particles",
         ),
         (
-            format!("version = 1\n[packing]\nparticles = 300\n[loading.custom]\ncomponents = []\n"),
+            "version = 1\n[packing]\nparticles = 300\n[loading.custom]\ncomponents = []\n".to_string(),
             "loading.custom",
         ),
         (
