@@ -89,6 +89,17 @@ pub const SERIES_COLUMNS: [&str; 29] = [
     "time_s",
 ];
 
+/// The index of a `series.csv` column (in [`SERIES_COLUMNS`] and
+/// [`SeriesRow::values`]), named with or without its unit suffix
+/// (`drive_stress_Pa` or `drive_stress`).
+pub fn column(name: &str) -> Option<usize> {
+    SERIES_COLUMNS.iter().position(|c| {
+        *c == name
+            || c.strip_prefix(name)
+                .is_some_and(|unit| ["_Pa", "_J", "_s"].contains(&unit))
+    })
+}
+
 impl SeriesRow {
     /// The row's values in the order of [`SERIES_COLUMNS`].
     pub fn values(&self) -> [f64; 29] {
@@ -279,6 +290,9 @@ mod tests {
             w.write(r).unwrap();
         }
         assert_eq!(read_series(&f).unwrap(), rows);
+        assert_eq!(column("drive_stress"), column("drive_stress_Pa"));
+        assert_eq!(column("kinetic"), Some(24));
+        assert_eq!(column("drive"), None);
         let t = dir.join("bonds.csv");
         let mut w = TableWriter::create(&t, &BOND_POINT_COLUMNS).unwrap();
         w.write_row(&[1.0, 2.0, 3.0, 0.5]).unwrap();

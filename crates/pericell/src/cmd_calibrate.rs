@@ -11,8 +11,13 @@ use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
 pub struct CalibrateArgs {
-    /// Targets file (TOML; see README "Calibration targets").
+    /// Targets file (TOML; see README "Calibration targets"); `-` reads it
+    /// from standard input.
     targets: PathBuf,
+    /// Change a key of the targets before they are checked:
+    /// `targets.young.value=32e9` (TOML value; repeat for several).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<pericell_studies::experiment::Override>,
     /// Output folder.
     #[arg(long)]
     out: PathBuf,
@@ -25,7 +30,7 @@ pub struct CalibrateArgs {
 }
 
 pub fn run(a: CalibrateArgs) -> anyhow::Result<Verdict> {
-    let t = TargetsFile::load(&a.targets)?;
+    let t = TargetsFile::load_with(&a.targets, &a.set)?;
     let pb = progress::spinner("calibrate");
     let opts = CalibrateOptions {
         resume: a.resume,

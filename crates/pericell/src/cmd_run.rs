@@ -3,13 +3,24 @@
 
 use crate::errors::Verdict;
 use crate::progress;
-use pericell_studies::experiment::{run_simulation, RunConfig};
+use pericell_studies::experiment::{run_simulation, OutputLevel, Override, RunConfig};
+use pericell_studies::studies::AtArgs;
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
 pub struct RunArgs {
-    /// Config file (TOML; see README "Run configuration").
+    /// Config file (TOML; see README "Run configuration"); `-` reads it from
+    /// standard input.
     config: PathBuf,
+    /// Change a key of the config before it is checked: `model.eps0=1e-4`
+    /// (TOML value; repeat for several).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<Override>,
+    #[command(flatten)]
+    at: AtArgs,
+    /// What to write: summary, series or full (overrides `[output] level`).
+    #[arg(long, value_enum)]
+    outputs: Option<OutputLevel>,
     /// Output folder (series.csv, summary.json, stress-strain.png/.svg, VTK files).
     #[arg(long)]
     out: PathBuf,
@@ -19,7 +30,13 @@ pub struct RunArgs {
 }
 
 pub fn run(args: RunArgs) -> anyhow::Result<Verdict> {
-    let cfg = RunConfig::load(&args.config)?;
+    let mut cfg = RunConfig::load_with(&args.config, &args.set)?;
+    if let Some(level) = args.outputs {
+        cfg.output.level = level;
+    }
+    if let Some(at) = args.at.strains()? {
+        cfg.output.at = at;
+    }
     let pb = progress::spinner("run");
     let summary = run_simulation(&cfg, &args.out, &mut |p| {
         pb.set_message(format!(

@@ -3,6 +3,7 @@
 //! with a progress bar, then its analysis; the table (or, with `--json`,
 //! the report) goes to stdout.
 
+use crate::errors::Verdict;
 use crate::progress;
 use pericell_studies::studies::{
     run_study, Study, StudyArgs, StudyCommand, StudyProgress, StudyVisitor,
@@ -14,16 +15,17 @@ pub struct StudyCmd {
     command: StudyCommand,
 }
 
-pub fn run(args: StudyCmd) -> anyhow::Result<()> {
+pub fn run(args: StudyCmd) -> anyhow::Result<Verdict> {
     args.command.dispatch(Runner)
 }
 
-struct Runner;
+/// Runs any study's arguments: `pericell batch` too.
+pub struct Runner;
 
 impl StudyVisitor for Runner {
-    type Output = anyhow::Result<()>;
+    type Output = anyhow::Result<Verdict>;
 
-    fn visit<A: StudyArgs>(self, args: A) -> anyhow::Result<()> {
+    fn visit<A: StudyArgs>(self, args: A) -> anyhow::Result<Verdict> {
         let common = args.common().clone();
         let sweep = args.sweep();
         let study = args.study()?;
@@ -39,15 +41,20 @@ impl StudyVisitor for Runner {
             StudyProgress::Step(s) => pb.set_message(s.to_string()),
         })?;
         pb.finish_and_clear();
+        let verdict = if study.trusted(&done.report) {
+            Verdict::Trusted
+        } else {
+            Verdict::Untrusted
+        };
         if common.json {
             let json = done.files.last().expect("the study's JSON file");
             print!("{}", std::fs::read_to_string(json)?);
-            return Ok(());
+            return Ok(verdict);
         }
         for line in study.lines(&done.report) {
             println!("{line}");
         }
         println!("output  {}", common.out.display());
-        Ok(())
+        Ok(verdict)
     }
 }

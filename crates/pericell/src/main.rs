@@ -48,6 +48,8 @@ enum Command {
     Study(cmd_study::StudyCmd),
     /// Run the paper's studies and write DIR/report.html with every figure.
     Reproduce(cmd_reproduce::ReproduceArgs),
+    /// One run per row of a parameter table (e.g. GrainLearning's samples), in parallel.
+    Batch(pericell_studies::studies::batch::BatchArgs),
 }
 
 /// The threads of the pool: as asked, but at most [`MAX_THREADS_PER_CORE`]
@@ -85,8 +87,12 @@ fn run(cli: Cli) -> anyhow::Result<Verdict> {
         Command::Calibrate(a) => cmd_calibrate::run(a),
         Command::Run(a) => cmd_run::run(a),
         Command::Bench(a) => cmd_bench::run(a).map(|_| Verdict::Trusted),
-        Command::Study(a) => cmd_study::run(a).map(|_| Verdict::Trusted),
+        Command::Study(a) => cmd_study::run(a),
         Command::Reproduce(a) => cmd_reproduce::run(a).map(|_| Verdict::Trusted),
+        Command::Batch(a) => {
+            use pericell_studies::studies::StudyVisitor;
+            cmd_study::Runner.visit(a)
+        }
     }
 }
 

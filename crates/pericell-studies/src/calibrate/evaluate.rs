@@ -9,8 +9,8 @@ use super::{
 };
 use crate::error::{create_dir, invalid, io_err, RunError};
 use crate::experiment::{
-    EngineConfig, LoadingConfig, OutputConfig, PackingConfig, Preset, RunConfig, RunSummary,
-    StopReason, CONFIG_VERSION,
+    EngineConfig, LoadingConfig, OutputConfig, OutputLevel, PackingConfig, Preset, RunConfig,
+    RunSummary, StopReason, CONFIG_VERSION,
 };
 use crate::sweep::{drive_curve, run_sweep, SweepMember, SweepOptions};
 use pericell_core::{generate::CompactionParams, generate_packing, Packing, PackingSpec};
@@ -210,9 +210,9 @@ impl<'a> Calibrator<'a> {
             },
             engine: EngineConfig::default(),
             output: OutputConfig {
+                level: OutputLevel::Series,
                 every,
-                vtk: false,
-                plot: false,
+                ..OutputConfig::default()
             },
         }
     }

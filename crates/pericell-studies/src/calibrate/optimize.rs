@@ -43,6 +43,19 @@ pub enum SearchEnd {
     AtBound,
 }
 
+impl SearchEnd {
+    /// The name as written in JSON (`converged`, `budget`, `no-progress`,
+    /// `at-bound`).
+    pub fn name(self) -> &'static str {
+        match self {
+            SearchEnd::Converged => "converged",
+            SearchEnd::Budget => "budget",
+            SearchEnd::NoProgress => "no-progress",
+            SearchEnd::AtBound => "at-bound",
+        }
+    }
+}
+
 /// The best point a search found.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SearchResult {

@@ -322,7 +322,7 @@ fn page(
             vec![
                 st.name.clone(),
                 st.evaluations.to_string(),
-                st.end.map_or("—".into(), |e| format!("{e:?}")),
+                st.end.map_or("—", |e| e.name()).to_string(),
             ]
         })
         .collect();

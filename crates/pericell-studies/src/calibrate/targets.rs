@@ -20,7 +20,8 @@
 //! tolerance is absolute. Weights (default 1) scale a target's share of the
 //! misfit `M = Σ w_i (r_i / tol_i)²`, `r_i` the relative error.
 
-use crate::experiment::config::{check_model, parse_error, ConfigError};
+use crate::experiment::config::{check_model, ConfigError};
+use crate::experiment::overrides::{parse_with, read_source, Override};
 use crate::model::ModelConfig;
 use crate::params::{Param, POLYDISPERSITY, RADIUS};
 use serde::{Deserialize, Serialize};
@@ -310,17 +311,28 @@ pub const ASSUMED_PACKING_FRACTION: f64 = 0.634;
 impl TargetsFile {
     /// Read and check a targets file.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        Self::parse(&text, path)
+        Self::load_with(path, &[])
+    }
+
+    /// [`TargetsFile::load`] of a file or standard input (`-`) with
+    /// `overrides` applied before the checks.
+    pub fn load_with(path: &Path, overrides: &[Override]) -> Result<Self, ConfigError> {
+        let (text, _) = read_source(path)?;
+        Self::parse_with(&text, path, overrides)
     }
 
     /// Parse and check targets text; `path` names it in errors.
     pub fn parse(text: &str, path: &Path) -> Result<Self, ConfigError> {
-        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-        let t: Self = toml::from_str(text).map_err(|e| parse_error(path, &e))?;
+        Self::parse_with(text, path, &[])
+    }
+
+    /// [`TargetsFile::parse`] with `overrides` applied before the checks.
+    pub fn parse_with(
+        text: &str,
+        path: &Path,
+        overrides: &[Override],
+    ) -> Result<Self, ConfigError> {
+        let (t, _): (Self, _) = parse_with(text, path, overrides)?;
         t.validate(path)?;
         Ok(t)
     }

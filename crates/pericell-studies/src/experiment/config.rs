@@ -3,6 +3,7 @@
 //! packing; unknown keys are errors; values are checked and a bad one is
 //! reported with its key. Units: SI, angles in degrees.
 
+use super::overrides::{parse_with, read_source, Override};
 use crate::model::ModelConfig;
 use crate::params::{Param, PARTICLES, POLYDISPERSITY, RADIUS};
 use pericell_core::dem::DemParams;
@@ -210,19 +211,40 @@ pub struct EngineConfig {
     pub timestep_safety: f64,
 }
 
+/// What a run writes besides `summary.json`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+#[serde(rename_all = "kebab-case")]
+pub enum OutputLevel {
+    /// `summary.json` only (a sampler reads nothing else).
+    Summary,
+    /// And `series.csv`.
+    Series,
+    /// And, as `vtk` and `plot` say, the VTK files and the plot.
+    #[default]
+    Full,
+}
+
 /// `[output]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct OutputConfig {
+    /// `summary`, `series` or `full` (default): see [`OutputLevel`].
+    #[serde(default)]
+    pub level: OutputLevel,
     /// A CSV row every this many steps. Default 100.
     #[serde(default = "d_every")]
     pub every: usize,
-    /// Write VTK files at the peak and at the end. Default true.
+    /// Write VTK files at the peak and at the end (level `full`). Default true.
     #[serde(default = "d_true")]
     pub vtk: bool,
-    /// Draw the stress–strain plot (PNG and SVG). Default true.
+    /// Draw the stress–strain plot, PNG and SVG (level `full`). Default true.
     #[serde(default = "d_true")]
     pub plot: bool,
+    /// Driving strains at which the summary reports the interpolated state
+    /// (`at` in `summary.json`). Default none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub at: Vec<f64>,
 }
 
 fn d_particles() -> usize {
@@ -544,15 +566,21 @@ impl RunConfig {
     /// Read and check a config file; a relative packing file is resolved
     /// against the config's folder.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        let mut cfg = Self::parse(&text, path)?;
+        Self::load_with(path, &[])
+    }
+
+    /// [`RunConfig::load`] of a file or of standard input (`-`, relative
+    /// paths then refer to the working folder), with `overrides` applied
+    /// before the checks. A relative packing file becomes absolute.
+    pub fn load_with(path: &Path, overrides: &[Override]) -> Result<Self, ConfigError> {
+        let (text, base) = read_source(path)?;
+        let mut cfg = Self::parse_with(&text, path, overrides)?;
+        // Absolute, so that the config means the same from any folder (a
+        // sweep reads relative files against its own folder).
         if let Some(f) = &cfg.packing.file {
             if f.is_relative() {
-                let base = path.parent().unwrap_or(Path::new("."));
-                cfg.packing.file = Some(base.join(f));
+                let joined = base.join(f);
+                cfg.packing.file = Some(std::path::absolute(&joined).unwrap_or(joined));
             }
         }
         Ok(cfg)
@@ -560,11 +588,32 @@ impl RunConfig {
 
     /// Parse and check config text; `path` only labels errors.
     pub fn parse(text: &str, path: &Path) -> Result<Self, ConfigError> {
-        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-        let cfg: RunConfig = toml::from_str(text).map_err(|e| parse_error(path, &e))?;
-        let table: toml::Table = toml::from_str(text).map_err(|e| parse_error(path, &e))?;
+        Self::parse_with(text, path, &[])
+    }
+
+    /// [`RunConfig::parse`] with `overrides` applied before the checks.
+    pub fn parse_with(
+        text: &str,
+        path: &Path,
+        overrides: &[Override],
+    ) -> Result<Self, ConfigError> {
+        let (cfg, table): (RunConfig, _) = parse_with(text, path, overrides)?;
         Checker { path }.conflicts(&table)?;
         cfg.validate(path)?;
+        Ok(cfg)
+    }
+
+    /// This config with `overrides` applied and checked (a config built by
+    /// pericell holds every key, so no two keys are taken to contradict).
+    pub fn with_overrides(&self, overrides: &[Override]) -> Result<Self, ConfigError> {
+        let label = Path::new("--set");
+        let bad = |message: String| ConfigError::Parse {
+            path: label.to_path_buf(),
+            message,
+        };
+        let value = toml::Value::try_from(self).map_err(|e| bad(e.to_string()))?;
+        let cfg: RunConfig = super::overrides::override_value(value, overrides).map_err(bad)?;
+        cfg.validate(label)?;
         Ok(cfg)
     }
 
@@ -584,6 +633,9 @@ impl RunConfig {
         c.engine_params(&self.model, &self.engine)?;
         if self.output.every == 0 {
             return Err(c.bad("output.every", 0, "must be at least 1"));
+        }
+        if let Some(x) = self.output.at.iter().find(|x| !x.is_finite()) {
+            return Err(c.bad("output.at", x, "give finite driving strains"));
         }
         Ok(())
     }

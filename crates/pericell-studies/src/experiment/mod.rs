@@ -1,5 +1,6 @@
 //! The experiment: one bonded periodic cell loaded along a path.
 //!
+//! - [`overrides`] — configs from stdin and `--set key=value`;
 //! - [`config`] — the run configuration schema and its checks;
 //! - [`path`] — the load path of a config and its driving component;
 //! - [`simulate`] — the run itself (packing → bonds → engine → control loop);
@@ -8,15 +9,17 @@
 
 pub mod config;
 pub mod observe;
+pub mod overrides;
 pub mod path;
 pub mod simulate;
 pub mod summary;
 
 pub use config::{
     ComponentKind, ConfigError, CustomComponent, CustomPath, EngineConfig, LoadingConfig,
-    OutputConfig, PackingConfig, Preset, RunConfig, CONFIG_VERSION,
+    OutputConfig, OutputLevel, PackingConfig, Preset, RunConfig, CONFIG_VERSION,
 };
-pub use observe::{CellView, Observer, Recorder, Snapshot};
+pub use observe::{AtSampler, CellView, Observer, Recorder, Snapshot};
+pub use overrides::Override;
 pub use path::{drive_of, path_of};
 pub use simulate::{load_packing, run_observed, run_simulation, RunProgress};
-pub use summary::{read_summary, RunSummary, StopReason};
+pub use summary::{read_summary, AtPoint, RunSummary, StopReason};

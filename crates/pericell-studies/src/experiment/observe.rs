@@ -8,7 +8,10 @@
 //! - [`CurvePlot`] — `stress-strain.png`/`.svg`;
 //! - [`Recorder`] — the rows in memory (for callers that read the curve).
 
-use super::{config::RunConfig, summary::RunSummary};
+use super::{
+    config::{OutputLevel, RunConfig},
+    summary::{AtPoint, RunSummary},
+};
 use crate::error::RunError;
 use pericell_core::{dem::Engine, law::BondLaw, CoreError, PeriodicCell, Vec3};
 use pericell_io::{
@@ -82,6 +85,12 @@ impl<L: BondLaw> CellView for EngineView<'_, L> {
 
 /// An observer of a run. Every method has a default that does nothing.
 pub trait Observer: Send {
+    /// Whether it wants every step's row ([`Observer::step`]).
+    fn every_step(&self) -> bool {
+        false
+    }
+    /// Every step's row, when [`Observer::every_step`] says so.
+    fn step(&mut self, _row: &SeriesRow) {}
     /// A recorded row (every `output.every` steps, and the last step).
     fn row(&mut self, _row: &SeriesRow) -> Result<(), RunError> {
         Ok(())
@@ -97,6 +106,67 @@ pub trait Observer: Send {
         _summary: &RunSummary,
     ) -> Result<Vec<PathBuf>, RunError> {
         Ok(Vec::new())
+    }
+    /// Adds what it measured to the summary (after [`Observer::finish`]).
+    fn annotate(&self, _summary: &mut RunSummary) {}
+}
+
+/// The state at given driving strains: each interpolated between the two
+/// steps where the driving strain first reaches it.
+pub struct AtSampler {
+    points: Vec<AtPoint>,
+    last: Option<SeriesRow>,
+}
+
+impl AtSampler {
+    /// A sampler of the driving strains `at`.
+    pub fn new(at: &[f64]) -> Self {
+        Self {
+            points: at
+                .iter()
+                .map(|&x| AtPoint {
+                    drive_strain: x,
+                    reached: false,
+                    state: None,
+                })
+                .collect(),
+            last: None,
+        }
+    }
+}
+
+/// `a + t (b − a)` for every value of two rows.
+fn interpolate(a: &SeriesRow, b: &SeriesRow, t: f64) -> SeriesRow {
+    let (va, vb) = (a.values(), b.values());
+    let mut row = SeriesRow::from_values(&std::array::from_fn(|k| va[k] + t * (vb[k] - va[k])));
+    // Counts and steps are those of the later step.
+    (row.step, row.intact, row.damaged, row.broken) = (b.step, b.intact, b.damaged, b.broken);
+    row
+}
+
+impl Observer for AtSampler {
+    fn every_step(&self) -> bool {
+        self.points.iter().any(|p| !p.reached)
+    }
+
+    fn step(&mut self, row: &SeriesRow) {
+        let prev = self.last.replace(*row).unwrap_or_default();
+        for p in self.points.iter_mut().filter(|p| !p.reached) {
+            let (x0, x1) = (prev.drive_strain, row.drive_strain);
+            if x1 >= p.drive_strain {
+                let t = if x1 > x0 {
+                    ((p.drive_strain - x0) / (x1 - x0)).clamp(0.0, 1.0)
+                } else {
+                    1.0
+                };
+                p.reached = true;
+                p.state = Some(interpolate(&prev, row, t));
+            }
+        }
+    }
+
+    fn annotate(&self, summary: &mut RunSummary) {
+        summary.at = self.points.clone();
     }
 }
 
@@ -293,14 +363,22 @@ pub fn clear_previous(dir: &Path) -> Result<(), RunError> {
 }
 
 /// The observers a config's `[output]` asks for, writing into `dir`, in
-/// the order their files are listed: series, VTK, plot.
+/// the order their files are listed: series, VTK, plot (by the level), and
+/// the sampler of `at`.
 pub fn standard_observers(cfg: &RunConfig, dir: &Path) -> Result<Vec<Box<dyn Observer>>, RunError> {
-    let mut obs: Vec<Box<dyn Observer>> = vec![Box::new(SeriesCsv::create(dir)?)];
-    if cfg.output.vtk {
+    let o = &cfg.output;
+    let mut obs: Vec<Box<dyn Observer>> = Vec::new();
+    if o.level != OutputLevel::Summary {
+        obs.push(Box::new(SeriesCsv::create(dir)?));
+    }
+    if o.level == OutputLevel::Full && o.vtk {
         obs.push(Box::new(Snapshots::new(dir)));
     }
-    if cfg.output.plot {
+    if o.level == OutputLevel::Full && o.plot {
         obs.push(Box::new(CurvePlot::new(dir, cfg)));
+    }
+    if !o.at.is_empty() {
+        obs.push(Box::new(AtSampler::new(&o.at)));
     }
     Ok(obs)
 }

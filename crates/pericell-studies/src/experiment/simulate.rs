@@ -212,6 +212,12 @@ fn simulate<L: BondLaw>(
             .fold(0.0, f64::max);
         let (raised, post_peak) = stats.update(drive_strain, drive_stress, lateral);
         stats.energies(&rep.energies, raised, post_peak);
+        if observers.iter().any(|o| o.every_step()) {
+            let row = row_of(&rep, t, &strain, (drive_strain, drive_stress));
+            for o in observers.iter_mut().filter(|o| o.every_step()) {
+                o.step(&row);
+            }
+        }
         if raised && rep.step >= peak_step + every {
             let view = EngineView {
                 engine: &engine,
@@ -272,6 +278,7 @@ fn simulate<L: BondLaw>(
     for o in observers.iter_mut() {
         let files = o.finish(&view, &summary)?;
         summary.files.extend(files);
+        o.annotate(&mut summary);
     }
     summary.seconds = t0.elapsed().as_secs_f64();
     Ok(summary)
@@ -353,6 +360,7 @@ fn summary_of(cfg: &RunConfig, stats: &RunStats, end: &End) -> RunSummary {
         needed_steps_per_unit_strain: needed,
         unbonded_particles: end.unbonded,
         warnings,
+        at: Vec::new(),
         files: Vec::new(),
     }
 }

@@ -4,6 +4,7 @@
 use super::config::Preset;
 use pericell_core::dem::Energies;
 use pericell_io::IoError;
+use pericell_io::SeriesRow;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -105,6 +106,9 @@ pub struct RunSummary {
     /// What a reader of this run should know (also printed on stderr).
     #[serde(default)]
     pub warnings: Vec<String>,
+    /// The state at the driving strains of `[output] at`, in their order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub at: Vec<AtPoint>,
     /// Files written.
     pub files: Vec<PathBuf>,
 }
@@ -122,6 +126,18 @@ pub const KINETIC_RATIO_LIMIT: f64 = 1e-3;
 /// Largest error of a stress-controlled component before the peak of a
 /// quasi-static run, over the peak.
 pub const LATERAL_LIMIT: f64 = 0.01;
+
+/// The state of a run at one requested driving strain.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AtPoint {
+    /// The driving strain asked for.
+    pub drive_strain: f64,
+    /// Whether the run got there (it may have stopped before).
+    pub reached: bool,
+    /// The state there, interpolated linearly between the two steps around
+    /// it (`None` when not reached). Names and units as in `series.csv`.
+    pub state: Option<SeriesRow>,
+}
 
 /// The summary of a finished run in `dir`, if there is one.
 pub fn read_summary(dir: &Path) -> Result<Option<RunSummary>, IoError> {

@@ -23,9 +23,14 @@ pub struct DamagePlasticParams {
     /// Elastic limit tensile strain ε0. Default 1e-4.
     #[serde(default = "d_eps0")]
     pub eps0: f64,
-    /// Tensile strain at full damage εf > ε0. Default 1e-3.
-    #[serde(default = "d_epsf")]
-    pub epsf: f64,
+    /// Tensile strain at full damage εf > ε0. Default 1e-3 (unless
+    /// `epsf_ratio` is given).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub epsf: Option<f64>,
+    /// εf/ε0 > 1, instead of `epsf`: a pair that is ordered whatever its
+    /// values, for samplers that draw parameters from a box.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub epsf_ratio: Option<f64>,
     /// Initial shear cohesion c0 (Pa). Default 5e6.
     #[serde(default = "d_c0")]
     pub cohesion: f64,
@@ -47,8 +52,28 @@ fn d_alpha() -> f64 {
 fn d_eps0() -> f64 {
     1e-4
 }
-fn d_epsf() -> f64 {
-    1e-3
+/// εf when neither `epsf` nor `epsf_ratio` is given.
+const DEFAULT_EPSF: f64 = 1e-3;
+
+impl DamagePlasticParams {
+    /// εf from `epsf`, or `epsf_ratio` × ε0, or the default; refuses both.
+    fn epsf(&self) -> Result<f64, ParamError> {
+        match (self.epsf, self.epsf_ratio) {
+            (Some(e), None) => Ok(e),
+            (None, None) => Ok(DEFAULT_EPSF),
+            (None, Some(k)) if k.is_finite() && k > 1.0 => Ok(k * self.eps0),
+            (None, Some(k)) => Err(ParamError {
+                key: "epsf_ratio".into(),
+                value: k,
+                reason: "εf/ε0 must exceed 1".into(),
+            }),
+            (Some(_), Some(k)) => Err(ParamError {
+                key: "epsf_ratio".into(),
+                value: k,
+                reason: "give epsf or epsf_ratio, not both".into(),
+            }),
+        }
+    }
 }
 fn d_c0() -> f64 {
     5e6
@@ -62,17 +87,25 @@ fn d_density() -> f64 {
 
 impl LawFamily for DamagePlastic {
     const TAG: &'static str = "damage-plastic";
-    const CALIBRATED: &'static [&'static str] =
-        &["young_bond", "shear_ratio", "eps0", "epsf", "cohesion"];
+    const CALIBRATED: &'static [&'static str] = &[
+        "young_bond",
+        "shear_ratio",
+        "eps0",
+        "epsf",
+        "epsf_ratio",
+        "cohesion",
+    ];
+    const ALTERNATIVES: &'static [(&'static str, &'static str)] = &[("epsf", "epsf_ratio")];
     type Params = DamagePlasticParams;
     type Law = DamagePlasticLaw;
 
     fn law(p: &DamagePlasticParams) -> Result<DamagePlasticLaw, ParamError> {
+        let epsf = p.epsf()?;
         let law = DamagePlasticLaw {
             young: p.young_bond,
             shear: p.shear_ratio * p.young_bond,
             eps0: p.eps0,
-            epsf: p.epsf,
+            epsf,
             cohesion: p.cohesion,
             friction_angle: p.friction_angle.to_radians(),
         };
@@ -82,7 +115,8 @@ impl LawFamily for DamagePlastic {
                     "young_bond" => ("young_bond", p.young_bond),
                     "shear_bond" => ("shear_ratio", p.shear_ratio),
                     "eps0" => ("eps0", p.eps0),
-                    "epsf" => ("epsf", p.epsf),
+                    "epsf" if p.epsf_ratio.is_some() => ("epsf_ratio", epsf / p.eps0),
+                    "epsf" => ("epsf", epsf),
                     "cohesion" => ("cohesion", p.cohesion),
                     _ => ("friction_angle", p.friction_angle),
                 };
@@ -110,7 +144,7 @@ impl LawFamily for DamagePlastic {
             young_bond: p.young_bond,
             shear_bond: p.shear_ratio * p.young_bond,
             eps0: p.eps0,
-            epsf: p.epsf,
+            epsf: p.epsf().unwrap_or(f64::NAN),
             cohesion: p.cohesion,
             friction_angle: p.friction_angle,
             shear_ratio: p.shear_ratio,
@@ -122,7 +156,8 @@ impl LawFamily for DamagePlastic {
             young_bond: m.young_bond,
             shear_ratio: m.shear_ratio,
             eps0: m.eps0,
-            epsf: m.epsf,
+            epsf: Some(m.epsf),
+            epsf_ratio: None,
             cohesion: m.cohesion,
             friction_angle: m.friction_angle,
             density: p.density,

@@ -53,6 +53,9 @@ pub trait LawFamily {
     const TAG: &'static str;
     /// Keys the calibration fits (a targets file may not set them).
     const CALIBRATED: &'static [&'static str];
+    /// Pairs of keys that give the same parameter two ways (e.g. `epsf` and
+    /// `epsf_ratio`): setting one with `--set` drops the other.
+    const ALTERNATIVES: &'static [(&'static str, &'static str)] = &[];
     /// Its `[model]` parameters: serde, with a default per key and unknown
     /// keys refused.
     type Params: Serialize + DeserializeOwned + Clone + PartialEq + Debug + Send + Sync;
@@ -90,6 +93,19 @@ macro_rules! law_families {
 
         /// Tags of the registered law families.
         pub const LAW_TAGS: &[&str] = &[$(<$family as LawFamily>::TAG),+];
+
+        /// The `[model]` keys that give the parameter of `key` another way,
+        /// over all families.
+        pub fn alternatives(key: &str) -> Vec<&'static str> {
+            let mut out = Vec::new();
+            $(
+                for (a, b) in <$family as LawFamily>::ALTERNATIVES {
+                    if *a == key { out.push(*b); }
+                    if *b == key { out.push(*a); }
+                }
+            )+
+            out
+        }
 
         impl LawConfig {
             /// Its `law` tag.

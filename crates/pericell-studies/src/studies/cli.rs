@@ -4,6 +4,7 @@
 
 use super::Study;
 use crate::error::RunError;
+use crate::experiment::{Override, RunConfig};
 use crate::sweep::SweepOptions;
 use std::path::PathBuf;
 
@@ -16,6 +17,85 @@ pub struct CommonArgs {
     /// Print the study's JSON report instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// Change a key of the config(s) before it is checked: `model.eps0=1e-4`
+    /// (TOML value; repeat for several).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<Override>,
+}
+
+impl CommonArgs {
+    /// The config at `path` (`-`: standard input) with the `--set`s applied.
+    pub fn config(&self, path: &std::path::Path) -> Result<RunConfig, RunError> {
+        Ok(RunConfig::load_with(path, &self.set)?)
+    }
+}
+
+/// Where a run reports its state: `--at` / `--at-file`.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct AtArgs {
+    /// Driving strains at which the summary reports the interpolated state
+    /// (`at` in the JSON): a list `1e-4,2e-4` or a range `start:stop:count`.
+    #[arg(long, value_name = "STRAINS", allow_hyphen_values = true)]
+    pub at: Option<String>,
+    /// A text file of driving strains: the first number of each line (`#`
+    /// lines are comments; GrainLearning's observation file works as is).
+    #[arg(long, value_name = "FILE", conflicts_with = "at")]
+    pub at_file: Option<PathBuf>,
+}
+
+impl AtArgs {
+    /// The strains asked for, if any.
+    pub fn strains(&self) -> Result<Option<Vec<f64>>, RunError> {
+        let bad = |m: String| crate::error::invalid(m);
+        if let Some(s) = &self.at {
+            let parts: Vec<&str> = s.split(':').collect();
+            let num = |t: &str| {
+                t.trim()
+                    .parse::<f64>()
+                    .map_err(|_| bad(format!("--at {s}: `{t}` is not a number")))
+            };
+            return Ok(Some(match parts[..] {
+                [a, b, n] => {
+                    let (a, b) = (num(a)?, num(b)?);
+                    let n: usize = n
+                        .trim()
+                        .parse()
+                        .ok()
+                        .filter(|n| (2..=100_000).contains(n))
+                        .ok_or_else(|| bad(format!("--at {s}: the count must be 2 to 100000")))?;
+                    (0..n)
+                        .map(|k| a + (b - a) * k as f64 / (n - 1) as f64)
+                        .collect()
+                }
+                [_] => s.split(',').map(num).collect::<Result<_, _>>()?,
+                _ => {
+                    return Err(bad(format!(
+                        "--at {s}: give a list 1e-4,2e-4 or start:stop:count"
+                    )))
+                }
+            }));
+        }
+        let Some(f) = &self.at_file else {
+            return Ok(None);
+        };
+        let text = std::fs::read_to_string(f).map_err(crate::error::io_err("read", f))?;
+        let mut out = Vec::new();
+        for (k, line) in text.lines().enumerate() {
+            let line = line.trim();
+            if line.is_empty() || line.starts_with('#') {
+                continue;
+            }
+            let first = line
+                .split([',', ' ', '\t'])
+                .find(|t| !t.is_empty())
+                .unwrap_or("");
+            out.push(first.parse::<f64>().map_err(|_| RunError::Parse {
+                path: f.clone(),
+                reason: format!("line {}: `{first}` is not a number", k + 1),
+            })?);
+        }
+        Ok(Some(out))
+    }
 }
 
 /// A study's command-line arguments.

@@ -637,11 +637,15 @@ pub fn set_name(path: &Path) -> String {
     }
 }
 
-/// One parameter set per config file, named by its stem (made unique).
-pub fn sets_from_files(paths: &[PathBuf]) -> Result<Vec<ParameterSet>, RunError> {
+/// One parameter set per config file, named by its stem (made unique),
+/// each with `overrides` applied.
+pub fn sets_from_files(
+    paths: &[PathBuf],
+    overrides: &[crate::experiment::Override],
+) -> Result<Vec<ParameterSet>, RunError> {
     let mut sets: Vec<ParameterSet> = Vec::new();
     for path in paths {
-        let config = RunConfig::load(path)?;
+        let config = RunConfig::load_with(path, overrides)?;
         let base = set_name(path);
         let mut name = base.clone();
         let mut k = 2;
@@ -693,7 +697,7 @@ mod args {
                 stop_fraction: self.stop_fraction,
                 min_final_strain: self.min_final_strain,
             };
-            EnvelopeStudy::new(sets_from_files(&self.configs)?, options)
+            EnvelopeStudy::new(sets_from_files(&self.configs, &self.common.set)?, options)
         }
     }
 }

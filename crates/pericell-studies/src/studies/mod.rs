@@ -9,6 +9,7 @@
 //! `cli`), then add its `pub mod` line below and its line to the list in
 //! `studies/cli.rs`; `pericell study <name>` then exists.
 
+pub mod batch;
 pub mod elastic;
 pub mod envelope;
 pub mod orientation;
@@ -19,7 +20,7 @@ pub mod size;
 #[cfg(feature = "cli")]
 mod cli;
 #[cfg(feature = "cli")]
-pub use cli::{CommonArgs, StudyArgs, StudyCommand, StudyVisitor};
+pub use cli::{AtArgs, CommonArgs, StudyArgs, StudyCommand, StudyVisitor};
 
 use crate::error::RunError;
 use crate::sweep::{run_sweep, MemberResult, SweepMember, SweepOptions, SweepProgress};
@@ -61,6 +62,11 @@ pub trait Study {
     ) -> Result<Vec<PathBuf>, RunError>;
     /// The report as lines for the terminal.
     fn lines(&self, report: &Self::Report) -> Vec<String>;
+    /// Whether the result can be used as is (the CLI exits with 3 when
+    /// not). Default: yes.
+    fn trusted(&self, _report: &Self::Report) -> bool {
+        true
+    }
 }
 
 /// A finished study.

@@ -531,7 +531,7 @@ mod args {
             &self.common
         }
         fn study(self) -> Result<OrientationStudy, RunError> {
-            let base = RunConfig::load(&self.config)?;
+            let base = self.common.config(&self.config)?;
             let [x, y, z] = self.axis[..] else {
                 return Err(invalid(format!(
                     "--axis takes three components (e.g. 0,0,1), got {}",

@@ -279,7 +279,7 @@ mod args {
             &self.common
         }
         fn study(self) -> Result<RateStudy, RunError> {
-            RateStudy::new(RunConfig::load(&self.config)?, self.rates)
+            RateStudy::new(self.common.config(&self.config)?, self.rates)
         }
     }
 }

@@ -534,7 +534,7 @@ mod args {
             &self.common
         }
         fn study(self) -> Result<SizeStudy, RunError> {
-            let base = RunConfig::load(&self.config)?;
+            let base = self.common.config(&self.config)?;
             let options = SizeOptions {
                 particles: self.particles,
                 radii: self.radii,

@@ -40,6 +40,9 @@ pub trait Executor: Send + Sync + Debug {
 pub struct Local {
     /// `None` (default): in parallel when more than one member is to run.
     pub parallel_members: Option<bool>,
+    /// Run the members on a pool of this many threads (`--jobs`) instead
+    /// of the global one.
+    pub threads: Option<usize>,
 }
 
 impl Local {
@@ -66,10 +69,20 @@ impl Executor for Local {
             let cfg = member_config(m, dir);
             done(i, run_simulation(&cfg, &dir.join(&m.name), &mut |_| {}));
         };
-        if self.runs_in_parallel(todo.len()) {
-            todo.par_iter().for_each(one);
-        } else {
-            todo.iter().for_each(one);
+        let all = || {
+            if self.runs_in_parallel(todo.len()) {
+                todo.par_iter().for_each(one);
+            } else {
+                todo.iter().for_each(one);
+            }
+        };
+        match self.threads {
+            Some(n) => rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .map_err(|e| crate::error::invalid(format!("cannot start {n} threads: {e}")))?
+                .install(all),
+            None => all(),
         }
         Ok(())
     }

@@ -68,7 +68,10 @@ impl SweepOptions {
     /// In this process; `parallel_members` as in [`Local`].
     pub fn local(parallel_members: Option<bool>) -> Self {
         Self {
-            executor: Arc::new(Local { parallel_members }),
+            executor: Arc::new(Local {
+                parallel_members,
+                threads: None,
+            }),
         }
     }
 }

@@ -1,0 +1,197 @@
+//! Configs from the command line: a file or standard input (`-`), changed
+//! by `--set key=value` overrides (dotted keys, TOML values) before it is
+//! checked, so an override is validated exactly like the same line in the
+//! file. Errors of the file name its lines; errors of an override name its
+//! key.
+
+use super::config::{parse_error, ConfigError};
+use serde::de::DeserializeOwned;
+use std::io::Read;
+use std::path::{Path, PathBuf};
+
+/// One `--set key=value`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Override {
+    /// Dotted key, e.g. `model.eps0`.
+    pub key: String,
+    /// The value: TOML (`1e-4`, `true`, `"biaxial"`, `[0, 0, 1]`); a bare
+    /// word that is not TOML is taken as a string (`preset=biaxial`).
+    pub value: toml::Value,
+}
+
+impl std::str::FromStr for Override {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        let (key, raw) = s
+            .split_once('=')
+            .ok_or_else(|| format!("`{s}`: give key=value, e.g. model.eps0=1e-4"))?;
+        let key = key.trim();
+        let ok_key = !key.is_empty()
+            && key
+                .split('.')
+                .all(|p| !p.is_empty() && p.chars().all(|c| c.is_ascii_alphanumeric() || c == '_'));
+        if !ok_key {
+            return Err(format!(
+                "`{key}` is not a dotted config key (e.g. model.eps0, loading.preset)"
+            ));
+        }
+        let raw = raw.trim();
+        let value = match toml::from_str::<toml::Table>(&format!("v = {raw}")) {
+            Ok(mut t) => t.remove("v").expect("the key just parsed"),
+            Err(_)
+                if raw
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c)) =>
+            {
+                toml::Value::String(raw.to_string())
+            }
+            Err(_) => {
+                return Err(format!(
+                    "`{key}={raw}`: the value is not TOML (quote text: {key}='\"…\"')"
+                ))
+            }
+        };
+        Ok(Self {
+            key: key.to_string(),
+            value,
+        })
+    }
+}
+
+/// The text of a config file, or of standard input for `-`, and the
+/// folder its relative paths refer to.
+pub fn read_source(path: &Path) -> Result<(String, PathBuf), ConfigError> {
+    let read_err = |source| ConfigError::Read {
+        path: path.to_path_buf(),
+        source,
+    };
+    if path == Path::new("-") {
+        let mut text = String::new();
+        std::io::stdin()
+            .read_to_string(&mut text)
+            .map_err(read_err)?;
+        return Ok((text, PathBuf::from(".")));
+    }
+    let text = std::fs::read_to_string(path).map_err(read_err)?;
+    let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+    Ok((text, base))
+}
+
+/// Sets `o` in `table`, creating the tables on its way.
+fn set(table: &mut toml::Table, o: &Override) -> Result<(), String> {
+    let parts: Vec<&str> = o.key.split('.').collect();
+    let (last, path) = parts.split_last().expect("a checked key");
+    let mut t = table;
+    for (k, p) in path.iter().enumerate() {
+        let entry = t
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        t = entry.as_table_mut().ok_or_else(|| {
+            format!(
+                "`{}` is not a table, so `{}` cannot be set",
+                parts[..=k].join("."),
+                o.key
+            )
+        })?;
+    }
+    t.insert(last.to_string(), o.value.clone());
+    if parts.len() == 2 && parts[0] == "model" {
+        for other in crate::model::alternatives(last) {
+            t.remove(other);
+        }
+    }
+    Ok(())
+}
+
+/// A relative `packing.file` given on the command line refers to the
+/// working folder, where the user typed it.
+fn from_here(o: &Override) -> Override {
+    match (&o.value, o.key.as_str()) {
+        (toml::Value::String(f), "packing.file") if Path::new(f).is_relative() => Override {
+            key: o.key.clone(),
+            value: toml::Value::String(
+                std::env::current_dir()
+                    .map(|d| d.join(f).to_string_lossy().into_owned())
+                    .unwrap_or_else(|_| f.clone()),
+            ),
+        },
+        _ => o.clone(),
+    }
+}
+
+/// `value` (a serialized config) with `overrides` applied, as `T`; errors
+/// name the keys.
+pub fn override_value<T: DeserializeOwned>(
+    value: toml::Value,
+    overrides: &[Override],
+) -> Result<T, String> {
+    let toml::Value::Table(mut table) = value else {
+        return Err("not a table".into());
+    };
+    for o in overrides {
+        set(&mut table, &from_here(o))?;
+    }
+    toml::Value::Table(table)
+        .try_into::<T>()
+        .map_err(|e| e.to_string().replace('\n', " "))
+}
+
+/// `text` (labelled `path`) parsed as `T` with `overrides` applied: the
+/// text alone first, so its errors carry its lines; then the overrides,
+/// whose errors name their keys. Returns the table too (for checks of the
+/// keys as written).
+pub fn parse_with<T: DeserializeOwned>(
+    text: &str,
+    path: &Path,
+    overrides: &[Override],
+) -> Result<(T, toml::Table), ConfigError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let mut table: toml::Table = toml::from_str(text).map_err(|e| parse_error(path, &e))?;
+    if overrides.is_empty() {
+        let v: T = toml::from_str(text).map_err(|e| parse_error(path, &e))?;
+        return Ok((v, table));
+    }
+    toml::from_str::<T>(text).map_err(|e| parse_error(path, &e))?;
+    let keys: Vec<&str> = overrides.iter().map(|o| o.key.as_str()).collect();
+    let bad = |message: String| ConfigError::Parse {
+        path: path.to_path_buf(),
+        message: format!("--set {}: {message}", keys.join(", ")),
+    };
+    for o in overrides {
+        set(&mut table, &from_here(o)).map_err(bad)?;
+    }
+    let v = toml::Value::Table(table.clone())
+        .try_into::<T>()
+        .map_err(|e| bad(e.to_string().replace('\n', " ")))?;
+    Ok((v, table))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn values_are_toml_or_bare_words() {
+        let o: Override = "model.eps0=1.2e-4".parse().unwrap();
+        assert_eq!(o.value, toml::Value::Float(1.2e-4));
+        let o: Override = "loading.preset=biaxial".parse().unwrap();
+        assert_eq!(o.value, toml::Value::String("biaxial".into()));
+        let o: Override = "output.vtk=false".parse().unwrap();
+        assert_eq!(o.value, toml::Value::Boolean(false));
+        let o: Override = "loading.rotation_axis=[1, 0, 0]".parse().unwrap();
+        assert!(o.value.is_array());
+        assert!("model eps0=1".parse::<Override>().is_err());
+        assert!("nokey".parse::<Override>().is_err());
+        assert!("a.b=[1,".parse::<Override>().is_err());
+    }
+
+    #[test]
+    fn overrides_set_nested_keys_and_report_their_errors() {
+        let mut t = toml::Table::new();
+        set(&mut t, &"a.b.c=1".parse().unwrap()).unwrap();
+        assert_eq!(t["a"]["b"]["c"].as_integer(), Some(1));
+        let e = set(&mut t, &"a.b.c.d=1".parse().unwrap()).unwrap_err();
+        assert!(e.contains("`a.b.c` is not a table"), "{e}");
+    }
+}
