@@ -116,6 +116,8 @@ pub trait Observer: Send {
 pub struct AtSampler {
     points: Vec<AtPoint>,
     last: Option<SeriesRow>,
+    /// The driving-strain increment of the last step.
+    increment: f64,
 }
 
 impl AtSampler {
@@ -131,6 +133,7 @@ impl AtSampler {
                 })
                 .collect(),
             last: None,
+            increment: 0.0,
         }
     }
 }
@@ -151,6 +154,7 @@ impl Observer for AtSampler {
 
     fn step(&mut self, row: &SeriesRow) {
         let prev = self.last.replace(*row).unwrap_or_default();
+        self.increment = row.drive_strain - prev.drive_strain;
         for p in self.points.iter_mut().filter(|p| !p.reached) {
             let (x0, x1) = (prev.drive_strain, row.drive_strain);
             if x1 >= p.drive_strain {
@@ -165,8 +169,19 @@ impl Observer for AtSampler {
         }
     }
 
+    /// A point within half a step beyond the last state (the final strain,
+    /// up to rounding) is that state.
     fn annotate(&self, summary: &mut RunSummary) {
         summary.at = self.points.clone();
+        let Some(last) = self.last else {
+            return;
+        };
+        for p in summary.at.iter_mut().filter(|p| !p.reached) {
+            if p.drive_strain <= last.drive_strain + 0.5 * self.increment.abs() {
+                p.reached = true;
+                p.state = Some(last);
+            }
+        }
     }
 }
 
