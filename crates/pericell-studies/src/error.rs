@@ -95,3 +95,91 @@ pub(crate) fn io_err<'a>(
 pub(crate) fn create_dir(dir: &std::path::Path) -> Result<(), RunError> {
     std::fs::create_dir_all(dir).map_err(io_err("create folder", dir))
 }
+
+/// Where an error points: the config key, the file and the line it names.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Location {
+    /// Dotted config key.
+    pub key: Option<String>,
+    /// File.
+    pub file: Option<PathBuf>,
+    /// 1-based line in that file.
+    pub line: Option<usize>,
+}
+
+type Cause<'a> = &'a (dyn std::error::Error + 'static);
+
+/// The kind of a failure, for scripts: `config`, `input` (a packing or a
+/// result file), `io`, `locked`, `resources`, `unstable`, `model`, `study`
+/// or `run`; `None` when `e` is none of pericell's errors.
+pub fn kind_of(e: Cause<'_>) -> Option<&'static str> {
+    if let Some(r) = e.downcast_ref::<RunError>() {
+        return Some(match r {
+            RunError::Core(c) => core_kind(c),
+            RunError::Io(io) => io_kind(io),
+            RunError::Config(_) => "config",
+            RunError::Static(_) | RunError::InvalidRun { .. } => "model",
+            RunError::InvalidStudy { .. } | RunError::InvalidSweep { .. } => "study",
+            RunError::Parse { .. } => "input",
+            _ => "run",
+        });
+    }
+    if e.downcast_ref::<crate::experiment::ConfigError>().is_some() {
+        return Some("config");
+    }
+    e.downcast_ref::<IoError>()
+        .map(io_kind)
+        .or_else(|| e.downcast_ref::<CoreError>().map(core_kind))
+}
+
+fn io_kind(io: &IoError) -> &'static str {
+    match io {
+        IoError::SpherePack { .. } | IoError::InvalidPacking { .. } | IoError::Table { .. } => {
+            "input"
+        }
+        IoError::Locked { .. } => "locked",
+        IoError::Core(c) => core_kind(c),
+        _ => "io",
+    }
+}
+
+fn core_kind(c: &CoreError) -> &'static str {
+    match c {
+        CoreError::TooLarge { .. } => "resources",
+        CoreError::Unstable { .. } | CoreError::NotRelaxed { .. } => "unstable",
+        _ => "model",
+    }
+}
+
+/// The key, file and line `e` names, where it names them.
+pub fn location_of(e: Cause<'_>) -> Location {
+    use crate::experiment::ConfigError;
+    let config = e
+        .downcast_ref::<ConfigError>()
+        .or(match e.downcast_ref::<RunError>() {
+            Some(RunError::Config(c)) => Some(c),
+            _ => None,
+        });
+    let io = e
+        .downcast_ref::<IoError>()
+        .or(match e.downcast_ref::<RunError>() {
+            Some(RunError::Io(io)) => Some(io),
+            _ => None,
+        });
+    let mut loc = Location::default();
+    match config {
+        Some(ConfigError::Value { key, path, .. }) => {
+            loc.key = Some(key.clone());
+            loc.file = Some(path.clone());
+        }
+        Some(ConfigError::Parse { path, .. } | ConfigError::Read { path, .. }) => {
+            loc.file = Some(path.clone());
+        }
+        None => {}
+    }
+    if let Some(IoError::SpherePack { path, line, .. }) = io {
+        loc.file = Some(path.clone());
+        loc.line = Some(*line);
+    }
+    loc
+}

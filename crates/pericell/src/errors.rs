@@ -6,9 +6,7 @@
 //! trusted as is (a run that was not quasi-static, a calibration that did
 //! not reach every target) — its outputs are written and say why.
 
-use pericell_core::CoreError;
-use pericell_io::IoError;
-use pericell_studies::{experiment::ConfigError, RunError};
+use pericell_studies::error::{kind_of, location_of};
 use serde_json::{json, Value};
 
 /// Exit status of a command that finished with a verdict against its result.
@@ -54,73 +52,23 @@ fn cut(s: &str, max: usize) -> String {
 /// `{"error": {"message", "kind", …}}`: the kind of failure and, where the
 /// error has them, the config key or the file and line.
 pub fn as_json(e: &anyhow::Error, usage: bool) -> Value {
-    let mut o = json!({ "message": one_line(e), "kind": if usage { "usage" } else { kind(e) } });
+    let kind = if usage {
+        "usage"
+    } else {
+        e.chain().find_map(kind_of).unwrap_or("run")
+    };
+    let mut o = json!({ "message": one_line(e), "kind": kind });
     for cause in e.chain() {
-        let config =
-            cause
-                .downcast_ref::<ConfigError>()
-                .or(match cause.downcast_ref::<RunError>() {
-                    Some(RunError::Config(c)) => Some(c),
-                    _ => None,
-                });
-        if let Some(ConfigError::Value { key, path, .. }) = config {
-            o["key"] = json!(key);
-            o["file"] = json!(path);
+        let loc = location_of(cause);
+        if let Some(k) = loc.key {
+            o["key"] = json!(k);
         }
-        if let Some(ConfigError::Parse { path, .. } | ConfigError::Read { path, .. }) = config {
-            o["file"] = json!(path);
+        if let Some(f) = loc.file {
+            o["file"] = json!(f);
         }
-        if let Some(IoError::SpherePack { path, line, .. }) = cause.downcast_ref::<IoError>() {
-            o["file"] = json!(path);
-            o["line"] = json!(line);
+        if let Some(l) = loc.line {
+            o["line"] = json!(l);
         }
     }
     json!({ "error": o })
-}
-
-/// The kind of a failure: `config`, `input` (a packing or result file),
-/// `io`, `resources`, `locked`, `unstable`, `model`, `study`, `run`.
-fn kind(e: &anyhow::Error) -> &'static str {
-    for cause in e.chain() {
-        if let Some(k) = cause
-            .downcast_ref::<RunError>()
-            .map(run_kind)
-            .or_else(|| cause.downcast_ref::<ConfigError>().map(|_| "config"))
-            .or_else(|| cause.downcast_ref::<IoError>().map(io_kind))
-            .or_else(|| cause.downcast_ref::<CoreError>().map(core_kind))
-        {
-            return k;
-        }
-    }
-    "run"
-}
-
-fn run_kind(r: &RunError) -> &'static str {
-    match r {
-        RunError::Core(c) => core_kind(c),
-        RunError::Io(io) => io_kind(io),
-        RunError::Config(_) => "config",
-        RunError::Static(_) | RunError::InvalidRun { .. } => "model",
-        RunError::InvalidStudy { .. } | RunError::InvalidSweep { .. } => "study",
-        _ => "run",
-    }
-}
-
-fn io_kind(io: &IoError) -> &'static str {
-    match io {
-        IoError::SpherePack { .. } | IoError::InvalidPacking { .. } | IoError::Table { .. } => {
-            "input"
-        }
-        IoError::Locked { .. } => "locked",
-        IoError::Core(c) => core_kind(c),
-        _ => "io",
-    }
-}
-
-fn core_kind(c: &CoreError) -> &'static str {
-    match c {
-        CoreError::TooLarge { .. } => "resources",
-        CoreError::Unstable { .. } | CoreError::NotRelaxed { .. } => "unstable",
-        _ => "model",
-    }
 }

@@ -21,5 +21,7 @@ pub use config::{
 pub use observe::{AtSampler, CellView, Observer, Recorder, Snapshot};
 pub use overrides::Override;
 pub use path::{drive_of, path_of};
-pub use simulate::{load_packing, run_observed, run_simulation, RunProgress};
+pub use simulate::{
+    load_packing, run_in_memory, run_observed, run_simulation, BondedCell, RunProgress,
+};
 pub use summary::{read_summary, AtPoint, RunSummary, StopReason};

@@ -109,6 +109,10 @@ pub trait Observer: Send {
     }
     /// Adds what it measured to the summary (after [`Observer::finish`]).
     fn annotate(&self, _summary: &mut RunSummary) {}
+    /// The rows it kept, for a [`Recorder`] (a way out of the box).
+    fn into_rows(self: Box<Self>) -> Option<Vec<SeriesRow>> {
+        None
+    }
 }
 
 /// The state at given driving strains: each interpolated between the two
@@ -222,6 +226,9 @@ impl Observer for Recorder {
     fn row(&mut self, row: &SeriesRow) -> Result<(), RunError> {
         self.rows.push(*row);
         Ok(())
+    }
+    fn into_rows(self: Box<Self>) -> Option<Vec<SeriesRow>> {
+        Some(self.rows)
     }
 }
 

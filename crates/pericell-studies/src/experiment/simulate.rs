@@ -4,7 +4,7 @@
 
 use super::{
     config::RunConfig,
-    observe::{clear_previous, standard_observers, EngineView, Observer},
+    observe::{clear_previous, standard_observers, EngineView, Observer, Recorder},
     path::{drive_of, path_of},
     summary::{RunStats, RunSummary, StopReason, KINETIC_RATIO_LIMIT, LATERAL_LIMIT},
 };
@@ -97,18 +97,115 @@ pub fn run_observed(
     observers: &mut [Box<dyn Observer>],
     progress: &mut (dyn FnMut(&RunProgress) + Send),
 ) -> Result<RunSummary, RunError> {
-    pericell_core::dem::on_pool(|| {
-        cfg.model.law.with(Simulation {
-            cfg,
-            observers,
-            progress,
+    let cell = BondedCell::of(cfg)?;
+    cell.run_observed(cfg, observers, progress)
+}
+
+/// Runs `cfg` without writing anything: its summary and its recorded rows
+/// (every `output.every` steps and the last), in memory.
+pub fn run_in_memory(cfg: &RunConfig) -> Result<(RunSummary, Vec<SeriesRow>), RunError> {
+    BondedCell::of(cfg)?.run_in_memory(cfg)
+}
+
+/// A packing bonded once, to be loaded many times with different law
+/// parameters and paths (a sampler's inner loop).
+#[derive(Debug, Clone)]
+pub struct BondedCell {
+    packing: Packing,
+    network: BondNetwork,
+    interaction_ratio: f64,
+}
+
+impl BondedCell {
+    /// `packing` bonded at `interaction_ratio`; refuses a network without a
+    /// single bond.
+    pub fn new(packing: Packing, interaction_ratio: f64) -> Result<Self, RunError> {
+        let network = BondNetwork::build(&packing, interaction_ratio)?;
+        if network.bonds.is_empty() {
+            return Err(RunError::InvalidRun {
+                reason: format!(
+                    "the packing has no bonds at interaction_ratio = {interaction_ratio} (no two \
+                     spheres are closer than I_r (r_i + r_j)): nothing would carry load; raise \
+                     model.interaction_ratio or check the packing"
+                ),
+            });
+        }
+        tracing::info!(bonds = network.bonds.len(), "bonds");
+        Ok(Self {
+            packing,
+            network,
+            interaction_ratio,
         })
-    })
+    }
+
+    /// The packing of `cfg`, bonded at its interaction ratio.
+    pub fn of(cfg: &RunConfig) -> Result<Self, RunError> {
+        Self::new(load_packing(cfg)?, cfg.model.interaction_ratio)
+    }
+
+    /// The packing.
+    pub fn packing(&self) -> &Packing {
+        &self.packing
+    }
+
+    /// Bonds of the network.
+    pub fn bonds(&self) -> usize {
+        self.network.bonds.len()
+    }
+
+    /// The interaction ratio it was bonded at.
+    pub fn interaction_ratio(&self) -> f64 {
+        self.interaction_ratio
+    }
+
+    /// Runs `cfg` on this cell (its `[packing]` is not read; its interaction
+    /// ratio must be the cell's) with `observers`.
+    pub fn run_observed(
+        &self,
+        cfg: &RunConfig,
+        observers: &mut [Box<dyn Observer>],
+        progress: &mut (dyn FnMut(&RunProgress) + Send),
+    ) -> Result<RunSummary, RunError> {
+        if cfg.model.interaction_ratio != self.interaction_ratio {
+            return Err(RunError::InvalidRun {
+                reason: format!(
+                    "model.interaction_ratio = {} differs from the {} this cell was bonded at; \
+                     bond the packing again for another ratio",
+                    cfg.model.interaction_ratio, self.interaction_ratio
+                ),
+            });
+        }
+        pericell_core::dem::on_pool(|| {
+            cfg.model.law.with(Simulation {
+                cfg,
+                cell: self,
+                observers,
+                progress,
+            })
+        })
+    }
+
+    /// [`BondedCell::run_observed`] keeping the recorded rows in memory and
+    /// writing nothing.
+    pub fn run_in_memory(&self, cfg: &RunConfig) -> Result<(RunSummary, Vec<SeriesRow>), RunError> {
+        let mut obs: Vec<Box<dyn Observer>> = vec![Box::new(Recorder::default())];
+        if !cfg.output.at.is_empty() {
+            obs.push(Box::new(super::observe::AtSampler::new(&cfg.output.at)));
+        }
+        let summary = self.run_observed(cfg, &mut obs, &mut |_| {})?;
+        let rows = obs
+            .into_iter()
+            .next()
+            .and_then(|o| o.into_rows())
+            .unwrap_or_default();
+        Ok((summary, rows))
+    }
 }
 
 /// A run waiting for its law.
 struct Simulation<'a> {
     cfg: &'a RunConfig,
+    cell: &'a BondedCell,
     observers: &'a mut [Box<dyn Observer>],
     progress: &'a mut (dyn FnMut(&RunProgress) + Send),
 }
@@ -119,7 +216,7 @@ impl WithLaw for Simulation<'_> {
         let law = F::law(p).map_err(|e| RunError::InvalidRun {
             reason: format!("model.{}: {}", e.key, e.reason),
         })?;
-        simulate(self.cfg, law, self.observers, self.progress)
+        simulate(self.cfg, self.cell, law, self.observers, self.progress)
     }
 }
 
@@ -128,26 +225,16 @@ impl WithLaw for Simulation<'_> {
 /// start) and the number of bonds.
 fn build_engine<L: BondLaw>(
     cfg: &RunConfig,
-    packing: &Packing,
+    cell: &BondedCell,
     law: L,
 ) -> Result<(Engine<L>, Voigt6, usize), RunError> {
-    let network = BondNetwork::build(packing, cfg.model.interaction_ratio)?;
-    if network.bonds.is_empty() {
-        return Err(RunError::InvalidRun {
-            reason: format!(
-                "the packing has no bonds at interaction_ratio = {} (no two spheres are closer \
-                 than I_r (r_i + r_j)): nothing would carry load; raise model.interaction_ratio \
-                 or check the packing",
-                cfg.model.interaction_ratio
-            ),
-        });
-    }
+    let (packing, network) = (&cell.packing, &cell.network);
     let (eb, gb) = law.moduli();
-    let mut engine = Engine::new(packing, &network, law, cfg.engine_params())?;
+    let mut engine = Engine::new(packing, network, law, cfg.engine_params())?;
     let l = &cfg.loading;
     let r = rotation(&Vec3::from(l.rotation_axis), l.orientation.to_radians());
     engine.rotate(&r)?;
-    let c0 = affine_stiffness(&packing.rotated(&r)?, &network, eb, gb);
+    let c0 = affine_stiffness(&packing.rotated(&r)?, network, eb, gb);
     tracing::info!(bonds = network.bonds.len(), dt = engine.dt(), "engine");
     Ok((engine, c0, network.bonds.len()))
 }
@@ -180,13 +267,14 @@ fn row_of(rep: &StepReport, t: f64, strain: &[f64; 6], drive: (f64, f64)) -> Ser
 
 fn simulate<L: BondLaw>(
     cfg: &RunConfig,
+    cell: &BondedCell,
     law: L,
     observers: &mut [Box<dyn Observer>],
     progress: &mut (dyn FnMut(&RunProgress) + Send),
 ) -> Result<RunSummary, RunError> {
     let t0 = Instant::now();
-    let packing = load_packing(cfg)?;
-    let (mut engine, c0, bonds) = build_engine(cfg, &packing, law)?;
+    let packing = &cell.packing;
+    let (mut engine, c0, bonds) = build_engine(cfg, cell, law)?;
     let unbonded = unbonded_particles(&engine);
     let path = path_of(cfg);
     let (drive, slope) = drive_of(&path, cfg.loading.preset);
