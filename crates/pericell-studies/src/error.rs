@@ -60,6 +60,30 @@ pub enum RunError {
         /// Evaluations finished and logged.
         after: usize,
     },
+    /// A sweep waiting on a Slurm array was stopped (Ctrl-C); the array
+    /// was cancelled and the folder can be resumed.
+    #[error(
+        "stopped: Slurm job {job} cancelled; run the same command again to finish the members \
+         of `{}` still missing",
+        dir.display()
+    )]
+    Cancelled {
+        /// The sweep folder.
+        dir: PathBuf,
+        /// The cancelled array's job id.
+        job: String,
+    },
+    /// A member run by another process (a Slurm task) failed or left no
+    /// result.
+    #[error("member `{name}`: {reason} (log: `{}`)", log.display())]
+    MemberFailed {
+        /// The member.
+        name: String,
+        /// Its error, or what is known of the failure.
+        reason: String,
+        /// The task's log.
+        log: PathBuf,
+    },
     /// A result file written by a run could not be parsed.
     #[error("cannot read `{}`: {reason}", path.display())]
     Parse {

@@ -301,7 +301,7 @@ pub fn run_reproduction_with(
         dir,
         t0: Instant::now(),
         progress,
-        sweep: SweepOptions::default(),
+        sweep: SweepOptions::from_config(&base.executor, None)?,
     };
     r.save()?;
     r.packing()?;

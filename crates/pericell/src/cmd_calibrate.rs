@@ -27,10 +27,17 @@ pub struct CalibrateArgs {
     /// Print the summary as one JSON object on stdout.
     #[arg(long)]
     json: bool,
+    /// Where each evaluation's cell runs go: `local` or `slurm` (settings
+    /// from the targets' `[executor]`). Default: `executor.kind`, else local.
+    #[arg(long, value_enum)]
+    executor: Option<pericell_studies::experiment::ExecutorKind>,
 }
 
 pub fn run(a: CalibrateArgs) -> anyhow::Result<Verdict> {
-    let t = TargetsFile::load_with(&a.targets, &a.set)?;
+    let mut t = TargetsFile::load_with(&a.targets, &a.set)?;
+    if let Some(kind) = a.executor {
+        t.executor.kind = kind;
+    }
     let pb = progress::spinner("calibrate");
     let opts = CalibrateOptions {
         resume: a.resume,

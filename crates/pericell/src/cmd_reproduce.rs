@@ -23,13 +23,20 @@ pub struct ReproduceArgs {
     /// examples/paper.toml.
     #[arg(long)]
     config: Option<PathBuf>,
+    /// Where the studies' members run: `local` or `slurm` (settings from
+    /// the config's `[executor]`).
+    #[arg(long, value_enum)]
+    executor: Option<pericell_studies::experiment::ExecutorKind>,
 }
 
 pub fn run(a: ReproduceArgs) -> anyhow::Result<()> {
-    let base = match &a.config {
+    let mut base = match &a.config {
         Some(p) => RunConfig::load(p)?,
         None => RunConfig::parse(PAPER_TOML, Path::new("examples/paper.toml"))?,
     };
+    if let Some(kind) = a.executor {
+        base.executor.kind = kind;
+    }
     let pb = progress::spinner("reproduce");
     let r = run_reproduction(&base, a.quick, &a.out, &mut |m| {
         pb.set_message(m.to_string())

@@ -5,9 +5,11 @@
 
 use crate::errors::Verdict;
 use crate::progress;
+use pericell_studies::experiment::ExecutorKind;
 use pericell_studies::studies::{
     run_study, Study, StudyArgs, StudyCommand, StudyProgress, StudyVisitor,
 };
+use pericell_studies::sweep::SweepOptions;
 
 #[derive(clap::Args, Debug)]
 pub struct StudyCmd {
@@ -27,8 +29,14 @@ impl StudyVisitor for Runner {
 
     fn visit<A: StudyArgs>(self, args: A) -> anyhow::Result<Verdict> {
         let common = args.common().clone();
-        let sweep = args.sweep();
+        let local = args.local();
         let study = args.study()?;
+        let sweep = match study.executor() {
+            Some(e) if e.kind == ExecutorKind::Slurm => SweepOptions::from_config(e, None)?,
+            _ => SweepOptions {
+                executor: std::sync::Arc::new(local),
+            },
+        };
         let pb = progress::bar(study.name(), 0);
         let done = run_study(&study, &common.out, &sweep, &mut |p| match p {
             StudyProgress::Members(m) => {

@@ -7,6 +7,7 @@ mod cmd_bench;
 mod cmd_calibrate;
 mod cmd_elastic;
 mod cmd_inspect;
+mod cmd_member;
 mod cmd_pack;
 mod cmd_reproduce;
 mod cmd_run;
@@ -50,6 +51,9 @@ enum Command {
     Reproduce(cmd_reproduce::ReproduceArgs),
     /// One run per row of a parameter table (e.g. GrainLearning's samples), in parallel.
     Batch(pericell_studies::studies::batch::BatchArgs),
+    /// Run members of a prepared sweep folder (what cluster tasks execute).
+    #[command(hide = true)]
+    Member(cmd_member::MemberCmd),
 }
 
 /// The threads of the pool: as asked, but at most [`MAX_THREADS_PER_CORE`]
@@ -93,6 +97,7 @@ fn run(cli: Cli) -> anyhow::Result<Verdict> {
             use pericell_studies::studies::StudyVisitor;
             cmd_study::Runner.visit(a)
         }
+        Command::Member(a) => cmd_member::run(a),
     }
 }
 
@@ -122,6 +127,24 @@ where
     }
 }
 
+/// Ctrl-C: a sweep waiting on Slurm cancels its array and returns (its
+/// folder stays resumable); anything else stops at once with status 130
+/// (finished members and logged evaluations are on disk already).
+fn on_interrupt() {
+    use pericell_studies::sweep::slurm::{STOP, WAITING};
+    use std::sync::atomic::Ordering;
+    let handler = || {
+        if WAITING.load(Ordering::SeqCst) && !STOP.swap(true, Ordering::SeqCst) {
+            eprintln!("stopping: cancelling the Slurm job (Ctrl-C again to quit at once)");
+        } else {
+            std::process::exit(130);
+        }
+    };
+    if let Err(e) = ctrlc::set_handler(handler) {
+        tracing::warn!("cannot catch Ctrl-C: {e}");
+    }
+}
+
 fn main() {
     tracing_subscriber::fmt()
         .with_env_filter(
@@ -129,8 +152,10 @@ fn main() {
                 .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
         )
         .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .event_format(Plain)
         .init();
+    on_interrupt();
     let json = std::env::args().any(|a| a == "--json");
     let (outcome, usage) = match Cli::try_parse() {
         Ok(cli) => (run(cli), false),

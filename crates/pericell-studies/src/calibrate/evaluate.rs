@@ -83,7 +83,7 @@ impl<'a> Calibrator<'a> {
             limits: Vec::new(),
             stages: Vec::new(),
             used: 0,
-            sweep: SweepOptions::default(),
+            sweep: SweepOptions::from_config(&t.executor, None)?,
             progress,
             _lock: lock,
         };
@@ -209,6 +209,7 @@ impl<'a> Calibrator<'a> {
                 ..LoadingConfig::default()
             },
             engine: EngineConfig::default(),
+            executor: Default::default(),
             output: OutputConfig {
                 level: OutputLevel::Series,
                 every,
@@ -438,10 +439,12 @@ fn open_log(
 /// Refuses to resume a calibration of other targets, naming what changed.
 fn check_same_targets(targets: &TargetsFile, input: &Path, dir: &Path) -> Result<(), RunError> {
     let text = std::fs::read_to_string(input).map_err(io_err("read", input))?;
-    let before: TargetsFile = serde_json::from_str(&text).map_err(|e| RunError::Parse {
+    let mut before: TargetsFile = serde_json::from_str(&text).map_err(|e| RunError::Parse {
         path: input.to_path_buf(),
         reason: e.to_string(),
     })?;
+    // Where the runs go does not change results: resuming elsewhere is fine.
+    before.executor = targets.executor.clone();
     if &before == targets {
         return Ok(());
     }

@@ -39,6 +39,7 @@ pub fn calibrated_config(t: &TargetsFile, s: &CalibrationSummary) -> RunConfig {
         },
         engine: EngineConfig::default(),
         output: OutputConfig::default(),
+        executor: Default::default(),
     }
 }
 

@@ -20,7 +20,7 @@
 //! tolerance is absolute. Weights (default 1) scale a target's share of the
 //! misfit `M = Σ w_i (r_i / tol_i)²`, `r_i` the relative error.
 
-use crate::experiment::config::{check_model, ConfigError};
+use crate::experiment::config::{check_model, ConfigError, ExecutorConfig};
 use crate::experiment::overrides::{parse_with, read_source, Override};
 use crate::model::ModelConfig;
 use crate::params::{Param, POLYDISPERSITY, RADIUS};
@@ -272,6 +272,10 @@ pub struct TargetsFile {
     /// Procedure settings.
     #[serde(default)]
     pub calibration: Procedure,
+    /// Where each evaluation's cell runs go (the calibration loop itself
+    /// stays in this process); changing it does not change results.
+    #[serde(default, skip_serializing_if = "ExecutorConfig::is_local")]
+    pub executor: ExecutorConfig,
 }
 
 fn d_tol() -> f64 {
@@ -369,7 +373,8 @@ impl TargetsFile {
         }
         self.validate_targets(path)?;
         self.validate_model(path)?;
-        self.validate_procedure(path)
+        self.validate_procedure(path)?;
+        self.executor.check(path)
     }
 
     /// `[targets]`: values, tolerances, weights, one softening target.

@@ -178,6 +178,8 @@ pub struct BatchStudy {
     at: Vec<f64>,
     /// Per row: name, values, and its config or why it was refused.
     plan: Vec<PlannedRow>,
+    /// The base config's `[executor]`.
+    executor: crate::experiment::ExecutorConfig,
 }
 
 impl BatchStudy {
@@ -219,6 +221,7 @@ impl BatchStudy {
             observed,
             at: base.output.at.clone(),
             plan,
+            executor: base.executor.clone(),
         })
     }
 }
@@ -238,6 +241,10 @@ impl Study for BatchStudy {
 
     fn name(&self) -> &'static str {
         "batch"
+    }
+
+    fn executor(&self) -> Option<&crate::experiment::ExecutorConfig> {
+        Some(&self.executor)
     }
 
     fn members(&self) -> Result<Vec<SweepMember>, RunError> {
@@ -427,7 +434,7 @@ mod args {
     use super::*;
     use crate::experiment::OutputLevel;
     use crate::studies::{AtArgs, CommonArgs, StudyArgs};
-    use crate::sweep::{Local, SweepOptions};
+    use crate::sweep::Local;
 
     /// `pericell batch`.
     #[derive(Debug, clap::Args)]
@@ -460,12 +467,10 @@ mod args {
         fn common(&self) -> &CommonArgs {
             &self.common
         }
-        fn sweep(&self) -> SweepOptions {
-            SweepOptions {
-                executor: std::sync::Arc::new(Local {
-                    parallel_members: Some(true),
-                    threads: self.jobs,
-                }),
+        fn local(&self) -> Local {
+            Local {
+                parallel_members: Some(true),
+                threads: self.jobs,
             }
         }
         fn study(self) -> Result<BatchStudy, RunError> {

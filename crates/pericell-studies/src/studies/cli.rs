@@ -4,8 +4,8 @@
 
 use super::Study;
 use crate::error::RunError;
-use crate::experiment::{Override, RunConfig};
-use crate::sweep::SweepOptions;
+use crate::experiment::{ExecutorKind, Override, RunConfig};
+use crate::sweep::Local;
 use std::path::PathBuf;
 
 /// The flags every study takes.
@@ -21,12 +21,34 @@ pub struct CommonArgs {
     /// (TOML value; repeat for several).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<Override>,
+    /// Where the members run: `local` (this process) or `slurm` (a job
+    /// array; settings from the config's `[executor]`). Default: the
+    /// config's `executor.kind`, else local.
+    #[arg(long, value_enum)]
+    pub executor: Option<ExecutorKind>,
 }
 
 impl CommonArgs {
-    /// The config at `path` (`-`: standard input) with the `--set`s applied.
+    /// The config at `path` (`-`: standard input) with the `--set`s (and
+    /// `--executor`) applied.
     pub fn config(&self, path: &std::path::Path) -> Result<RunConfig, RunError> {
-        Ok(RunConfig::load_with(path, &self.set)?)
+        Ok(RunConfig::load_with(path, &self.overrides())?)
+    }
+
+    /// The `--set`s, `--executor` last.
+    pub fn overrides(&self) -> Vec<Override> {
+        let mut all = self.set.clone();
+        if let Some(kind) = self.executor {
+            let name = match kind {
+                ExecutorKind::Local => "local",
+                ExecutorKind::Slurm => "slurm",
+            };
+            all.push(Override {
+                key: "executor.kind".into(),
+                value: toml::Value::String(name.into()),
+            });
+        }
+        all
     }
 }
 
@@ -106,9 +128,9 @@ pub trait StudyArgs {
     fn common(&self) -> &CommonArgs;
     /// The study, its options checked.
     fn study(self) -> Result<Self::Study, RunError>;
-    /// How its members run (default: in this process).
-    fn sweep(&self) -> SweepOptions {
-        SweepOptions::default()
+    /// How its members run when they run in this process.
+    fn local(&self) -> Local {
+        Local::default()
     }
 }
 

@@ -388,6 +388,10 @@ impl Study for EnvelopeStudy {
         "envelope"
     }
 
+    fn executor(&self) -> Option<&crate::experiment::ExecutorConfig> {
+        Some(&self.sets[0].config.executor)
+    }
+
     fn members(&self) -> Result<Vec<SweepMember>, RunError> {
         let o = &self.options;
         let mut members = Vec::with_capacity(self.sets.len() * o.angles.len());
@@ -697,7 +701,10 @@ mod args {
                 stop_fraction: self.stop_fraction,
                 min_final_strain: self.min_final_strain,
             };
-            EnvelopeStudy::new(sets_from_files(&self.configs, &self.common.set)?, options)
+            EnvelopeStudy::new(
+                sets_from_files(&self.configs, &self.common.overrides())?,
+                options,
+            )
         }
     }
 }

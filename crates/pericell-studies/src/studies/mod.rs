@@ -62,6 +62,11 @@ pub trait Study {
     ) -> Result<Vec<PathBuf>, RunError>;
     /// The report as lines for the terminal.
     fn lines(&self, report: &Self::Report) -> Vec<String>;
+    /// The `[executor]` of its config(s): where its members should run.
+    /// Default: none (in this process).
+    fn executor(&self) -> Option<&crate::experiment::ExecutorConfig> {
+        None
+    }
     /// Whether the result can be used as is (the CLI exits with 3 when
     /// not). Default: yes.
     fn trusted(&self, _report: &Self::Report) -> bool {

@@ -184,6 +184,10 @@ impl Study for OrientationStudy {
         "orientation"
     }
 
+    fn executor(&self) -> Option<&crate::experiment::ExecutorConfig> {
+        Some(&self.base.executor)
+    }
+
     fn members(&self) -> Result<Vec<SweepMember>, RunError> {
         Ok(self
             .options

@@ -89,6 +89,10 @@ impl Study for RateStudy {
         "rate"
     }
 
+    fn executor(&self) -> Option<&crate::experiment::ExecutorConfig> {
+        Some(&self.base.executor)
+    }
+
     fn members(&self) -> Result<Vec<SweepMember>, RunError> {
         Ok(self
             .rates

@@ -275,6 +275,10 @@ impl Study for SizeStudy {
         "size"
     }
 
+    fn executor(&self) -> Option<&crate::experiment::ExecutorConfig> {
+        Some(&self.base.executor)
+    }
+
     fn members(&self) -> Result<Vec<SweepMember>, RunError> {
         Ok(self
             .plan

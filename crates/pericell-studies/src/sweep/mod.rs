@@ -22,14 +22,20 @@
 //! - **Manifest.** `DIR/sweep.json` ([`SweepManifest`]) lists the shared
 //!   packings and every member with its config, packing, status and error;
 //!   it is rewritten atomically whenever a member finishes.
+//! - **Executor settings.** A member's `[executor]` table is dropped: where
+//!   it runs does not change its result, so it is not part of its config.
 //! - **Failures.** A member that fails does not stop the others: its status
 //!   is `failed`, its error is in the manifest and in [`MemberResult`].
 
 mod executor;
 mod member;
+pub mod slurm;
+mod task;
 
 pub use executor::{Done, Executor, Local};
 pub use member::{drive_curve, peak_row, MemberResult};
+pub use slurm::Slurm;
+pub use task::{run_members, status_of, TaskStatus, STATUS_FILE};
 
 use crate::error::{create_dir, RunError};
 use crate::experiment::{load_packing, read_summary, RunConfig, RunSummary};
@@ -65,6 +71,21 @@ impl Default for SweepOptions {
 }
 
 impl SweepOptions {
+    /// The executor `settings` name: [`Local`] (`parallel_members` as
+    /// there) or [`Slurm`].
+    pub fn from_config(
+        settings: &crate::experiment::ExecutorConfig,
+        parallel_members: Option<bool>,
+    ) -> Result<Self, RunError> {
+        use crate::experiment::ExecutorKind;
+        Ok(match settings.kind {
+            ExecutorKind::Local => Self::local(parallel_members),
+            ExecutorKind::Slurm => Self {
+                executor: Arc::new(Slurm::new(settings.clone())?),
+            },
+        })
+    }
+
     /// In this process; `parallel_members` as in [`Local`].
     pub fn local(parallel_members: Option<bool>) -> Self {
         Self {
@@ -360,6 +381,13 @@ pub fn prepare_sweep(
     Ok(manifest)
 }
 
+/// `m` with the default `[executor]`.
+fn without_executor(m: &SweepMember) -> SweepMember {
+    let mut m = m.clone();
+    m.config.executor = Default::default();
+    m
+}
+
 /// Run `members` into `dir` (created if needed), resuming what a previous
 /// run of the same sweep finished. `progress` is called once before any
 /// member runs and after each member, from the thread that saw it finish.
@@ -371,6 +399,8 @@ pub fn run_sweep(
 ) -> Result<SweepResult, RunError> {
     let executor = &options.executor;
     let _lock = pericell_io::FolderLock::acquire(dir, "a pericell sweep")?;
+    let members: Vec<SweepMember> = members.iter().map(without_executor).collect();
+    let members = &members[..];
     let manifest = prepare_sweep(members, dir, executor.name())?;
     let total = members.len();
     let configs: Vec<RunConfig> = manifest
