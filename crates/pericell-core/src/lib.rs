@@ -14,6 +14,7 @@ pub mod control;
 pub mod dem;
 pub mod error;
 pub mod generate;
+pub mod kinematics;
 pub mod lattice;
 pub mod law;
 pub mod neighbors;
@@ -37,6 +38,7 @@ pub use bonds::{Bond, BondNetwork, BondStats};
 pub use cell::PeriodicCell;
 pub use error::CoreError;
 pub use generate::{generate_packing, GenerationReport, PackingSpec};
+pub use kinematics::BondKinematics;
 pub use packing::Packing;
 
 /// 3-vector of `f64` used throughout.
