@@ -79,6 +79,11 @@ pub trait BondLaw: Send + Sync + Clone + Debug {
     type Prepared: Copy + Send + Sync + Debug;
     /// Derives the [`BondLaw::Prepared`] constants (once per pass).
     fn prepare(&self) -> Self::Prepared;
+    /// The state of a new bond of initial length `l0` between spheres of
+    /// radii `ri`, `rj` (default: `State::default()`).
+    fn initial_state(&self, _l0: f64, _ri: f64, _rj: f64) -> Self::State {
+        Self::State::default()
+    }
     /// [`BondLaw::update`] with constants from [`BondLaw::prepare`] of the
     /// same law; bitwise the same result.
     fn update_prepared(

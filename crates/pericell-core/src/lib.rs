@@ -11,6 +11,7 @@
 pub mod bonds;
 pub mod cell;
 pub mod control;
+pub mod cpm;
 pub mod dem;
 pub mod error;
 pub mod generate;

@@ -4,7 +4,7 @@
 use super::{
     cell_motion::{check_symmetric, CellMotion},
     energy::Energies,
-    integrate::{particle_chunk, ParticleChunk, ParticlePartial},
+    integrate::{particle_chunk, Gather, ParticleChunk, ParticlePartial},
     kinematics::{bond_chunk, BondPartial},
     params::DemParams,
     state::{
@@ -12,9 +12,11 @@ use super::{
         Particles, Scratch,
     },
     timestep::critical_time_step_of,
+    yade::{bond_chunk_yade, YadePass},
     CHUNK,
 };
 use crate::{
+    kinematics::BondKinematics,
     law::BondLaw,
     tensor::{strain_to_voigt, stress_to_voigt},
     BondNetwork, CoreError, Mat3, Packing, Vec3,
@@ -159,6 +161,15 @@ fn parallel_runs<T: Send, R: Send>(runs: Vec<T>, f: impl Fn(T) -> R + Sync) -> V
         .collect()
 }
 
+/// The chunk sums in chunk order.
+fn merge_partials(partials: &[Vec<BondPartial>]) -> BondPartial {
+    let mut bp = BondPartial::empty();
+    for p in partials.iter().flatten() {
+        bp.merge(p);
+    }
+    bp
+}
+
 fn matrix_from_voigt_sym(v: &[f64; 6]) -> Mat3 {
     Mat3::new(v[0], v[5], v[4], v[5], v[1], v[3], v[4], v[3], v[2])
 }
@@ -258,12 +269,17 @@ impl<L: BondLaw> Engine<L> {
             inertia: Vec::new(),
         };
         particles.set_density(params.density);
+        let r = packing.radii();
+        let states = bonds
+            .iter()
+            .map(|b| law.initial_state(b.l0, r[b.i as usize], r[b.j as usize]))
+            .collect();
         let mut e = Self {
             law,
             params,
             cell: CellMotion::new(h),
             adjacency: Adjacency::from_ends(n, bonds.iter().map(|b| (b.i, b.j))),
-            states: vec![L::State::default(); bonds.len()],
+            states,
             scratch: Scratch {
                 bond_out: vec![BondOut::default(); bonds.len()],
                 ..Default::default()
@@ -460,31 +476,7 @@ impl<L: BondLaw> Engine<L> {
         let rot_dt = if self.fresh_velocities { 0.0 } else { dt };
         self.fresh_velocities = false;
         // 1. Bonds (kinematics, law, forces) in fixed chunks.
-        let law = &self.law;
-        let (s, w) = (&self.particles.s, &self.particles.w);
-        // One contiguous run of chunks per thread: each thread keeps the
-        // same bonds and particles step after step (in its own cache).
-        let runs = rayon::current_num_threads();
-        let cuts = run_bounds(self.bonds.len(), runs);
-        let bond_runs: Vec<_> = cuts
-            .windows(2)
-            .map(|r| &self.bonds[r[0]..r[1]])
-            .zip(split_runs(&mut self.hist, &cuts))
-            .zip(split_runs(&mut self.states, &cuts))
-            .zip(split_runs(&mut self.scratch.bond_out, &cuts))
-            .collect();
-        let partials = parallel_runs(bond_runs, |(((g, b), st), o)| {
-            g.chunks(CHUNK)
-                .zip(b.chunks_mut(CHUNK))
-                .zip(st.chunks_mut(CHUNK))
-                .zip(o.chunks_mut(CHUNK))
-                .map(|(((g, b), st), o)| bond_chunk(law, &h, s, w, rot_dt, g, b, st, o))
-                .collect::<Vec<_>>()
-        });
-        let mut bp = BondPartial::empty();
-        for p in partials.iter().flatten() {
-            bp.merge(p);
-        }
+        let bp = self.bond_pass(&h, rot_dt);
         if !bp.finite {
             return Err(CoreError::Unstable {
                 step: self.steps,
@@ -492,9 +484,19 @@ impl<L: BondLaw> Engine<L> {
             });
         }
         // 2. Particles: gather, damp, integrate.
-        let lambda = self.params.damping;
+        let runs = rayon::current_num_threads();
         self.scratch.refresh_kicks(&self.particles, dt);
-        let (adj, out, kick) = (&self.adjacency, &self.scratch.bond_out, &self.scratch.kick);
+        let gather = Gather {
+            adj: &self.adjacency,
+            out: &self.scratch.bond_out,
+            torque_j: (self.params.kinematics == BondKinematics::Yade)
+                .then_some(&self.scratch.torque_j[..]),
+            h_inv: &h_inv,
+            dt,
+            lambda: self.params.damping,
+            sign: self.params.damping_sign,
+        };
+        let kick = &self.scratch.kick;
         let pt = &mut self.particles;
         let cuts = run_bounds(pt.s.len(), runs);
         let part_runs: Vec<_> = split_runs(&mut pt.s, &cuts)
@@ -523,7 +525,7 @@ impl<L: BondLaw> Engine<L> {
                         inertia,
                         kick,
                     };
-                    particle_chunk(chunk, adj, out, &h_inv, dt, lambda)
+                    particle_chunk(chunk, &gather)
                 })
                 .collect::<Vec<_>>()
         });
@@ -613,6 +615,63 @@ impl<L: BondLaw> Engine<L> {
             },
             dt,
         })
+    }
+
+    /// Bond kinematics, law and forces of every bond at the cell `h`, in
+    /// fixed chunks; one contiguous run of chunks per thread, so each
+    /// thread keeps the same bonds step after step (in its own cache).
+    fn bond_pass(&mut self, h: &Mat3, rot_dt: f64) -> BondPartial {
+        let runs = rayon::current_num_threads();
+        let cuts = run_bounds(self.bonds.len(), runs);
+        let law = &self.law;
+        let (s, w) = (&self.particles.s, &self.particles.w);
+        if self.params.kinematics == BondKinematics::Yade {
+            self.scratch
+                .torque_j
+                .resize(self.bonds.len(), Vec3::zeros());
+            let pass = YadePass {
+                law,
+                h,
+                s,
+                w,
+                radius: &self.particles.radius,
+                dt: rot_dt,
+            };
+            let runs: Vec<_> = cuts
+                .windows(2)
+                .map(|r| &self.bonds[r[0]..r[1]])
+                .zip(split_runs(&mut self.hist, &cuts))
+                .zip(split_runs(&mut self.states, &cuts))
+                .zip(split_runs(&mut self.scratch.bond_out, &cuts))
+                .zip(split_runs(&mut self.scratch.torque_j, &cuts))
+                .collect();
+            let partials = parallel_runs(runs, |((((g, b), st), o), tj)| {
+                g.chunks(CHUNK)
+                    .zip(b.chunks_mut(CHUNK))
+                    .zip(st.chunks_mut(CHUNK))
+                    .zip(o.chunks_mut(CHUNK))
+                    .zip(tj.chunks_mut(CHUNK))
+                    .map(|((((g, b), st), o), tj)| bond_chunk_yade(&pass, g, b, st, o, tj))
+                    .collect::<Vec<_>>()
+            });
+            return merge_partials(&partials);
+        }
+        let bond_runs: Vec<_> = cuts
+            .windows(2)
+            .map(|r| &self.bonds[r[0]..r[1]])
+            .zip(split_runs(&mut self.hist, &cuts))
+            .zip(split_runs(&mut self.states, &cuts))
+            .zip(split_runs(&mut self.scratch.bond_out, &cuts))
+            .collect();
+        let partials = parallel_runs(bond_runs, |(((g, b), st), o)| {
+            g.chunks(CHUNK)
+                .zip(b.chunks_mut(CHUNK))
+                .zip(st.chunks_mut(CHUNK))
+                .zip(o.chunks_mut(CHUNK))
+                .map(|(((g, b), st), o)| bond_chunk(law, h, s, w, rot_dt, g, b, st, o))
+                .collect::<Vec<_>>()
+        });
+        merge_partials(&partials)
     }
 
     /// `steps` steps, each with the global strain increment `delta` (a

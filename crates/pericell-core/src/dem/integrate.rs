@@ -13,7 +13,10 @@
 //! rather than to `O(ω² dt²)`. The damping dissipation of step `n` is
 //! `−dt F_d·(v_{n−½} + v_{n+½})/2`.
 
-use super::state::{Adjacency, BondOut};
+use super::{
+    params::DampingSign,
+    state::{Adjacency, BondOut},
+};
 use crate::{Mat3, Vec3};
 use multiversion::multiversion;
 
@@ -39,7 +42,8 @@ impl ParticlePartial {
     }
 }
 
-/// `−λ sign(v) |F|` per component, with `sign(0) = 0`.
+/// `−λ sign(v) |F|` per component, with `sign(0) = 0` (`v` the velocity
+/// of [`DampingSign`]).
 #[inline]
 fn damping_force(f: &Vec3, v: &Vec3, lambda: f64) -> Vec3 {
     Vec3::from_fn(|c, _| {
@@ -61,29 +65,37 @@ pub(crate) struct ParticleChunk<'a> {
     pub kick: &'a [[f64; 2]],
 }
 
+/// What the particle pass reads besides the particles.
+#[derive(Clone, Copy)]
+pub(crate) struct Gather<'a> {
+    pub adj: &'a Adjacency,
+    pub out: &'a [BondOut],
+    /// The torques on the `j` ends where they differ from those on the
+    /// `i` ends ([`crate::BondKinematics::Yade`]); `None`: the same.
+    pub torque_j: Option<&'a [Vec3]>,
+    pub h_inv: &'a Mat3,
+    pub dt: f64,
+    pub lambda: f64,
+    pub sign: DampingSign,
+}
+
 /// Gathers, damps and integrates one chunk of particles (compiled for
 /// AVX2 too, used where the CPU has it; bitwise the same results).
 #[multiversion(targets("x86_64+avx2"))]
-pub(crate) fn particle_chunk(
-    c: ParticleChunk<'_>,
-    adj: &Adjacency,
-    out: &[BondOut],
-    h_inv: &Mat3,
-    dt: f64,
-    lambda: f64,
-) -> ParticlePartial {
-    particle_chunk_portable(c, adj, out, h_inv, dt, lambda)
+pub(crate) fn particle_chunk(c: ParticleChunk<'_>, g: &Gather<'_>) -> ParticlePartial {
+    particle_chunk_portable(c, g)
+}
+
+/// The `j`-side torques from their own buffer.
+fn sum_torques_j(list: &[u32], torque_j: &[Vec3]) -> Vec3 {
+    list.iter()
+        .fold(Vec3::zeros(), |acc, &e| acc + torque_j[e as usize])
 }
 
 #[inline(always)]
-fn particle_chunk_portable(
-    c: ParticleChunk<'_>,
-    adj: &Adjacency,
-    out: &[BondOut],
-    h_inv: &Mat3,
-    dt: f64,
-    lambda: f64,
-) -> ParticlePartial {
+fn particle_chunk_portable(c: ParticleChunk<'_>, g: &Gather<'_>) -> ParticlePartial {
+    let (adj, out, h_inv, dt, lambda) = (g.adj, g.out, g.h_inv, g.dt, g.lambda);
+    let predicted = g.sign == DampingSign::Predicted;
     let mut p = ParticlePartial {
         finite: true,
         ..Default::default()
@@ -108,14 +120,23 @@ fn particle_chunk_portable(
         };
         let (own, other) = (sum(&adj.entries[a..m]), sum(&adj.entries[m..b]));
         let f = Vec3::from_fn(|c, _| own[c] - other[c]);
-        let t = Vec3::from_fn(|c, _| own[c + 3] + other[c + 3]);
+        let t_other = match g.torque_j {
+            Some(tj) => sum_torques_j(&adj.entries[m..b], tj),
+            None => Vec3::from_fn(|c, _| other[c + 3]),
+        };
+        let t = Vec3::from_fn(|c, _| own[c + 3] + t_other[c]);
         p.unbalanced_sum += f.norm();
         let (m, inertia) = (c.mass[k], c.inertia[k]);
         let v0 = c.v[k];
         let w0 = c.w[k];
-        let fd = damping_force(&f, &v0, lambda);
-        let td = damping_force(&t, &w0, lambda);
         let [kv, kw] = c.kick[k];
+        let (sv, sw) = if predicted {
+            (v0 + f * (0.5 * kv), w0 + t * (0.5 * kw))
+        } else {
+            (v0, w0)
+        };
+        let fd = damping_force(&f, &sv, lambda);
+        let td = damping_force(&t, &sw, lambda);
         let v1 = v0 + (f + fd) * kv;
         let w1 = w0 + (t + td) * kw;
         p.kinetic += 0.5 * (m * v0.dot(&v1) + inertia * w0.dot(&w1));
@@ -165,7 +186,16 @@ mod tests {
             .map(|(m, i)| [dt / m, dt / i])
             .collect();
         let h_inv = Mat3::new(100.0, 1.0, 0.0, 0.0, 90.0, 2.0, 1.0, 0.0, 110.0);
-        let run = |portable: bool| {
+        let gather = |lambda: f64, sign: DampingSign| Gather {
+            adj: &adj,
+            out: &out,
+            torque_j: None,
+            h_inv: &h_inv,
+            dt,
+            lambda,
+            sign,
+        };
+        let run = |portable: bool, sign: DampingSign| {
             let (mut s, mut v, mut w) = (s.clone(), v.clone(), w.clone());
             let c = ParticleChunk {
                 first: 0,
@@ -177,13 +207,20 @@ mod tests {
                 kick: &kick,
             };
             let p = if portable {
-                particle_chunk_portable(c, &adj, &out, &h_inv, dt, 0.3)
+                particle_chunk_portable(c, &gather(0.3, sign))
             } else {
-                particle_chunk(c, &adj, &out, &h_inv, dt, 0.3)
+                particle_chunk(c, &gather(0.3, sign))
             };
             (format!("{p:?}"), s, v, w)
         };
-        assert_eq!(run(true), run(false));
+        for sign in [DampingSign::HalfStep, DampingSign::Predicted] {
+            assert_eq!(run(true, sign), run(false, sign));
+        }
+        assert_ne!(
+            run(true, DampingSign::HalfStep),
+            run(true, DampingSign::Predicted),
+            "the sign rule matters"
+        );
         // Undamped, v1 − v0 = F dt/m with F = Σ_i f − Σ_j f.
         let mut v1 = v.clone();
         let c = ParticleChunk {
@@ -195,7 +232,7 @@ mod tests {
             inertia: &inertia,
             kick: &kick,
         };
-        particle_chunk(c, &adj, &out, &h_inv, dt, 0.0);
+        particle_chunk(c, &gather(0.0, DampingSign::HalfStep));
         for p in 0..n {
             let f: Vec3 = ends
                 .iter()

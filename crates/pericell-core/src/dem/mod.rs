@@ -31,6 +31,7 @@ pub(crate) mod lanes;
 pub mod params;
 pub mod state;
 pub mod timestep;
+mod yade;
 
 #[cfg(test)]
 mod tests;
@@ -40,7 +41,7 @@ pub use checkpoint::Checkpoint;
 pub use elastic::{affine_stiffness, dynamic_stiffness, StiffnessParams};
 pub use energy::Energies;
 pub use engine::{on_pool, BondCounts, Engine, StepReport};
-pub use params::DemParams;
+pub use params::{DampingSign, DemParams};
 
 /// Fixed chunk length of every parallel pass; it, not the thread count,
 /// fixes the summation order.

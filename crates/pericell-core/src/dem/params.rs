@@ -1,6 +1,6 @@
 //! Parameters of the DEM engine, with documented defaults.
 
-use crate::CoreError;
+use crate::{BondKinematics, CoreError};
 use serde::{Deserialize, Serialize};
 
 /// Numerical parameters of the quasi-static DEM engine.
@@ -23,6 +23,27 @@ pub struct DemParams {
     /// Steps before the kinetic-energy check starts. Default 2 (from rest,
     /// `K/U ~ (ω dt)² ≤ 1` in the first steps, far below the factor).
     pub instability_grace_steps: u64,
+    /// How bonds turn motion into shear and forces into torques. Default
+    /// mid-branch (the paper); `Yade` is YADE's `ScGeom`.
+    #[serde(default)]
+    pub kinematics: BondKinematics,
+    /// Which velocity's sign the damping opposes. Default the half-step
+    /// velocity.
+    #[serde(default)]
+    pub damping_sign: DampingSign,
+}
+
+/// The velocity whose sign the Cundall damping force opposes, per
+/// component: `F_d = −λ |F| sgn(v*)`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DampingSign {
+    /// `v* = v_{n−½}`, the velocity of the last half step.
+    #[default]
+    HalfStep,
+    /// `v* = v_{n−½} + ½ dt F/m`, the velocity predicted at the step, as
+    /// YADE's `NewtonIntegrator` does (and `ω + ½ dt T/I` for rotations).
+    Predicted,
 }
 
 impl Default for DemParams {
@@ -33,6 +54,8 @@ impl Default for DemParams {
             safety: 0.5,
             instability_factor: 100.0,
             instability_grace_steps: 2,
+            kinematics: BondKinematics::MidBranch,
+            damping_sign: DampingSign::HalfStep,
         }
     }
 }

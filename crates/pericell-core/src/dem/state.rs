@@ -243,6 +243,8 @@ impl BondOut {
 pub struct Scratch {
     /// Bond forces and torques.
     pub bond_out: Vec<BondOut>,
+    /// Torques on the `j` ends with YADE's kinematics (empty otherwise).
+    pub torque_j: Vec<Vec3>,
     /// `(dt/m, dt/I)` per particle, for the time step `kick_dt`.
     pub kick: Vec<[f64; 2]>,
     /// The time step `kick` was computed for (0 before the first step).
