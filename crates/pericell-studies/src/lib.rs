@@ -29,8 +29,10 @@
 
 pub mod bench;
 pub mod calibrate;
+pub mod compare;
 pub mod error;
 pub mod experiment;
+pub mod export;
 pub mod model;
 pub mod params;
 pub mod report;

@@ -5,7 +5,9 @@
 
 mod cmd_bench;
 mod cmd_calibrate;
+mod cmd_compare;
 mod cmd_elastic;
+mod cmd_export;
 mod cmd_inspect;
 mod cmd_member;
 mod cmd_pack;
@@ -51,6 +53,10 @@ enum Command {
     Reproduce(cmd_reproduce::ReproduceArgs),
     /// One run per row of a parameter table (e.g. GrainLearning's samples), in parallel.
     Batch(pericell_studies::studies::batch::BatchArgs),
+    /// Export a run for another code: `pericell export yade CONFIG --out DIR`.
+    Export(cmd_export::ExportCmd),
+    /// Compare two runs' series.csv (pericell against YADE, …).
+    Compare(cmd_compare::CompareArgs),
     /// Run members of a prepared sweep folder (what cluster tasks execute).
     #[command(hide = true)]
     Member(cmd_member::MemberCmd),
@@ -98,6 +104,8 @@ fn run(cli: Cli) -> anyhow::Result<Verdict> {
             cmd_study::Runner.visit(a)
         }
         Command::Member(a) => cmd_member::run(a),
+        Command::Export(a) => cmd_export::run(a).map(|_| Verdict::Trusted),
+        Command::Compare(a) => cmd_compare::run(a).map(|_| Verdict::Trusted),
     }
 }
 

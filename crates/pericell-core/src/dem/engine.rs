@@ -6,12 +6,12 @@ use super::{
     energy::Energies,
     integrate::{particle_chunk, Gather, ParticleChunk, ParticlePartial},
     kinematics::{bond_chunk, BondPartial},
-    params::DemParams,
+    params::{DemParams, TimestepRule},
     state::{
         bonds_from_network, join_bonds, Adjacency, BondData, BondGeom, BondHist, BondOut,
         Particles, Scratch,
     },
-    timestep::critical_time_step_of,
+    timestep::{critical_time_step_of, p_wave_time_step},
     yade::{bond_chunk_yade, YadePass},
     CHUNK,
 };
@@ -293,7 +293,11 @@ impl<L: BondLaw> Engine<L> {
             pending: None,
             fresh_velocities: false,
         };
-        e.dt = e.critical_time_step() * params.safety;
+        e.dt = params.safety
+            * match params.timestep {
+                TimestepRule::Stable => e.critical_time_step(),
+                TimestepRule::PWave => p_wave_time_step(&e.particles, e.law.moduli().0),
+            };
         e
     }
 

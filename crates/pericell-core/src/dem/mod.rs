@@ -41,7 +41,7 @@ pub use checkpoint::Checkpoint;
 pub use elastic::{affine_stiffness, dynamic_stiffness, StiffnessParams};
 pub use energy::Energies;
 pub use engine::{on_pool, BondCounts, Engine, StepReport};
-pub use params::{DampingSign, DemParams};
+pub use params::{DampingSign, DemParams, TimestepRule};
 
 /// Fixed chunk length of every parallel pass; it, not the thread count,
 /// fixes the summation order.

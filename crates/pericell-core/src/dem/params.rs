@@ -13,9 +13,13 @@ pub struct DemParams {
     /// Cundall local damping coefficient λ ∈ [0, 1). Default 0.8 (strong,
     /// for quasi-static runs); 0 conserves energy.
     pub damping: f64,
-    /// Time-step safety factor applied to the critical step `2/ω_max`.
-    /// Default 0.5.
+    /// Time-step safety factor applied to the step of
+    /// [`DemParams::timestep`]. Default 0.5.
     pub safety: f64,
+    /// Which step the safety factor multiplies. Default the stability
+    /// limit of the bonds.
+    #[serde(default)]
+    pub timestep: TimestepRule,
     /// Kinetic energy above `instability_factor × (input + stored energy)`
     /// after [`DemParams::instability_grace_steps`] steps is reported as an
     /// instability. Default 100.
@@ -31,6 +35,20 @@ pub struct DemParams {
     /// velocity.
     #[serde(default)]
     pub damping_sign: DampingSign,
+}
+
+/// The step the time-step safety factor multiplies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TimestepRule {
+    /// `2/ω_max` of the actual bond stiffnesses, masses and inertias
+    /// (Gershgorin bound, see `timestep`).
+    #[default]
+    Stable,
+    /// YADE's `PWaveTimeStep()`: `min r √(ρ/E_b)` over the spheres, which
+    /// ignores the coordination and `G_b` (YADE's concrete scripts use 0.4
+    /// of it).
+    PWave,
 }
 
 /// The velocity whose sign the Cundall damping force opposes, per
@@ -52,6 +70,7 @@ impl Default for DemParams {
             density: 2500.0,
             damping: 0.8,
             safety: 0.5,
+            timestep: TimestepRule::Stable,
             instability_factor: 100.0,
             instability_grace_steps: 2,
             kinematics: BondKinematics::MidBranch,

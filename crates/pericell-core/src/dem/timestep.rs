@@ -72,3 +72,17 @@ pub(crate) fn critical_time_step_of(
         f64::INFINITY
     }
 }
+
+/// YADE's P-wave step `min_p r_p √(ρ_p/E)`, `ρ_p` the sphere's density
+/// (mass over volume) and `E` the bond modulus. Infinite without spheres.
+pub fn p_wave_time_step(particles: &Particles, young: f64) -> f64 {
+    particles
+        .radius
+        .iter()
+        .zip(&particles.mass)
+        .map(|(r, m)| {
+            let rho = m / (4.0 / 3.0 * std::f64::consts::PI * r * r * r);
+            r * (rho / young).sqrt()
+        })
+        .fold(f64::INFINITY, f64::min)
+}

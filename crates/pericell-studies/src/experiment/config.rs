@@ -6,7 +6,7 @@
 use super::overrides::{parse_with, read_source, Override};
 use crate::model::ModelConfig;
 use crate::params::{Param, PARTICLES, POLYDISPERSITY, RADIUS};
-use pericell_core::dem::DemParams;
+use pericell_core::dem::{DampingSign, DemParams, TimestepRule};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
@@ -312,12 +312,24 @@ pub struct LoadingConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EngineConfig {
-    /// Cundall damping coefficient on fluctuation velocities, in [0, 1). Default 0.8.
-    #[serde(default = "d_damping")]
-    pub damping: f64,
-    /// Fraction of the critical time step used, in (0, 1]. Default 0.5.
-    #[serde(default = "d_safety")]
-    pub timestep_safety: f64,
+    /// Cundall damping coefficient on fluctuation velocities, in [0, 1).
+    /// Default: the law family's (0.8; 0.2 for `yade-cpm`, as YADE's
+    /// concrete scripts).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damping: Option<f64>,
+    /// Fraction of the `timestep` step used, in (0, 1]. Default: the
+    /// family's (0.5 of the stability limit; 0.4 of the P-wave step for
+    /// `yade-cpm`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub timestep_safety: Option<f64>,
+    /// `stable` (the bonds' stability limit) or `p-wave` (YADE's
+    /// `PWaveTimeStep`). Default: the family's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub timestep: Option<TimestepRule>,
+    /// Which velocity the damping opposes: `half-step` or `predicted`
+    /// (YADE's). Default: the family's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damping_sign: Option<DampingSign>,
 }
 
 /// What a run writes besides `summary.json`.
@@ -385,12 +397,6 @@ fn d_max_steps() -> usize {
 }
 fn d_stress_angle() -> f64 {
     225.0
-}
-fn d_damping() -> f64 {
-    DemParams::default().damping
-}
-fn d_safety() -> f64 {
-    DemParams::default().safety
 }
 fn d_every() -> usize {
     100
@@ -663,10 +669,14 @@ pub fn check_model(path: &Path, m: &ModelConfig) -> Result<(), ConfigError> {
 
 /// The engine parameters of a config.
 pub fn engine_params(m: &ModelConfig, e: &EngineConfig) -> DemParams {
+    let d = m.law.engine_defaults();
     DemParams {
         density: m.law.density(),
-        damping: e.damping,
-        safety: e.timestep_safety,
+        damping: e.damping.unwrap_or(d.damping),
+        safety: e.timestep_safety.unwrap_or(d.safety),
+        timestep: e.timestep.unwrap_or(d.timestep),
+        damping_sign: e.damping_sign.unwrap_or(d.damping_sign),
+        kinematics: m.kinematics(),
         ..DemParams::default()
     }
 }
@@ -770,7 +780,7 @@ mod tests {
         assert_eq!(c.model.interaction_ratio, 1.5);
         assert_eq!(c.model.law.tag(), "damage-plastic");
         assert_eq!(c.loading.preset, Preset::UniaxialTension);
-        assert_eq!(c.engine.damping, 0.8);
+        assert_eq!(c.engine_params().damping, 0.8);
         assert!(c.output.vtk);
         assert_eq!(c.packing.particles, 500);
         assert_eq!(c.engine_params().density, 2500.0);

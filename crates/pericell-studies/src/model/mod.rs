@@ -10,9 +10,12 @@
 //! to the [`law_families!`] list below.
 
 pub mod damage_plastic;
+pub mod yade_cpm;
 
 use crate::params::INTERACTION_RATIO;
+use pericell_core::dem::{DampingSign, TimestepRule};
 use pericell_core::law::BondLaw;
+use pericell_core::BondKinematics;
 use serde::{de::DeserializeOwned, Deserialize, Deserializer, Serialize, Serializer};
 use std::fmt::Debug;
 
@@ -47,10 +50,38 @@ pub struct ParamError {
     pub reason: String,
 }
 
+/// The `[engine]` defaults of a family.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EngineDefaults {
+    /// Cundall damping λ.
+    pub damping: f64,
+    /// Which velocity the damping opposes.
+    pub damping_sign: DampingSign,
+    /// The step the safety factor multiplies.
+    pub timestep: TimestepRule,
+    /// The safety factor.
+    pub safety: f64,
+}
+
+impl EngineDefaults {
+    /// pericell's: strong damping for quasi-static runs, half the stability
+    /// limit.
+    pub const PERICELL: Self = Self {
+        damping: 0.8,
+        damping_sign: DampingSign::HalfStep,
+        timestep: TimestepRule::Stable,
+        safety: 0.5,
+    };
+}
+
 /// A family of bond laws as the configs see it.
 pub trait LawFamily {
     /// The `[model] law` tag.
     const TAG: &'static str;
+    /// The kinematics used unless `[model] kinematics` says otherwise.
+    const KINEMATICS: BondKinematics = BondKinematics::MidBranch;
+    /// The `[engine]` defaults.
+    const ENGINE: EngineDefaults = EngineDefaults::PERICELL;
     /// Keys the calibration fits (a targets file may not set them).
     const CALIBRATED: &'static [&'static str];
     /// Pairs of keys that give the same parameter two ways (e.g. `epsf` and
@@ -116,6 +147,14 @@ macro_rules! law_families {
             pub fn with<W: WithLaw>(&self, w: W) -> W::Output {
                 match self { $(Self::$variant(p) => w.run::<$family>(p),)+ }
             }
+            /// The family's default kinematics.
+            pub fn default_kinematics(&self) -> BondKinematics {
+                match self { $(Self::$variant(_) => <$family as LawFamily>::KINEMATICS,)+ }
+            }
+            /// The family's `[engine]` defaults.
+            pub fn engine_defaults(&self) -> EngineDefaults {
+                match self { $(Self::$variant(_) => <$family as LawFamily>::ENGINE,)+ }
+            }
             /// Keys the calibration fits.
             pub fn calibrated_keys(&self) -> &'static [&'static str] {
                 match self { $(Self::$variant(_) => <$family as LawFamily>::CALIBRATED,)+ }
@@ -167,9 +206,13 @@ macro_rules! law_families {
 law_families! {
     DamagePlastic;
     DamagePlastic => damage_plastic::DamagePlastic,
+    YadeCpm => yade_cpm::YadeCpm,
 }
 
 use damage_plastic::DamagePlastic;
+
+/// The `[model] kinematics` key.
+pub const KINEMATICS_KEY: &str = "kinematics";
 
 /// `[model]`.
 #[derive(Debug, Clone, PartialEq)]
@@ -179,6 +222,8 @@ pub struct ModelConfig {
     /// The bond law (`law = "…"`, default `damage-plastic`) and its
     /// parameters.
     pub law: LawConfig,
+    /// `kinematics = "mid-branch" | "yade"`; default the family's.
+    pub kinematics: Option<BondKinematics>,
 }
 
 impl Default for ModelConfig {
@@ -186,6 +231,7 @@ impl Default for ModelConfig {
         Self {
             interaction_ratio: INTERACTION_RATIO.default,
             law: LawConfig::default(),
+            kinematics: None,
         }
     }
 }
@@ -208,11 +254,25 @@ impl ModelConfig {
                 .as_f64()
                 .ok_or_else(|| format!("`interaction_ratio` = {v}: expected a number"))?,
         };
+        let kinematics =
+            match map.remove(KINEMATICS_KEY) {
+                None => None,
+                Some(v) => Some(serde_json::from_value(v.clone()).map_err(|_| {
+                    format!("`kinematics` = {v}: expected \"mid-branch\" or \"yade\"")
+                })?),
+            };
         let law = LawConfig::from_fields(&tag, serde_json::Value::Object(map))?;
         Ok(Self {
             interaction_ratio,
             law,
+            kinematics,
         })
+    }
+
+    /// The kinematics in use: `kinematics`, else the family's.
+    pub fn kinematics(&self) -> BondKinematics {
+        self.kinematics
+            .unwrap_or_else(|| self.law.default_kinematics())
     }
 
     /// The `[model]` table: `law`, `interaction_ratio`, then the law's keys.
@@ -220,6 +280,9 @@ impl ModelConfig {
         let mut map = serde_json::Map::new();
         map.insert("law".into(), self.law.tag().into());
         map.insert(INTERACTION_RATIO.key.into(), self.interaction_ratio.into());
+        if let Some(k) = self.kinematics {
+            map.insert(KINEMATICS_KEY.into(), k.name().into());
+        }
         if let serde_json::Value::Object(fields) = self.law.fields() {
             map.extend(fields);
         }
