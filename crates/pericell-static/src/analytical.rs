@@ -27,9 +27,37 @@
 //! list: since `Σ_i n_i² = 1`, the bulk part `K = c E_b / 9` and the shear
 //! part `G = c (2 E_b + 3 G_b)/30` do not depend on the bond directions. Only
 //! the anisotropic remainder of `D` does.
+//!
+//! **YADE kinematics** ([`BondKinematics::Yade`], see [`crate::kinematics`]).
+//! Under the affine field (`u = E x`, `θ = 0`) a YADE bond's shear force is
+//! `a (G_b A/l) (I − nn) E l` with `a = (r_i + r_j)/l`, its normal force is
+//! unchanged, and the stress is the virial of these forces: every bond's
+//! shear modulus is scaled by its own `a`,
+//!
+//! `D_Y = (1/V) Σ_b A l G(n)ᵀ (E_b nnᵀ + a_b G_b (I − nnᵀ)) G(n)`.
+//!
+//! Its isotropic part follows as above, linearly in each bond's shear
+//! modulus: `K = c E_b/9`, `G = (2 c E_b + 3 c ⟨a⟩ G_b)/30`, i.e. the closed
+//! form with `α` replaced by `⟨a⟩ α`:
+//!
+//! `E = E_b c (2 + 3⟨a⟩α)/(3(4 + ⟨a⟩α))`, `ν = (1 − ⟨a⟩α)/(4 + ⟨a⟩α)`,
+//!
+//! where the average that enters is the **bond-volume-weighted mean**
+//! `⟨a⟩ = Σ A l a / Σ A l = Σ A (r_i + r_j) / Σ A l` ([`mean_shear_scale`]);
+//! for equal spheres `⟨a⟩ = 2r / l̄` with `l̄` the arithmetic mean bond
+//! length, which is smaller than the plain mean `⟨2r/l⟩` of `a` over the
+//! bonds (Jensen). Again this is the exact isotropic projection of `D_Y` for
+//! any bond list. Since the YADE bond forces are not the gradient of an
+//! energy, `D_Y` is not an energy bound of the YADE static stiffness in
+//! general (see the tests of the crate for what holds on random packings).
 
-use crate::{constants::Voigt6, StaticError};
-use pericell_core::{BondNetwork, Packing};
+use crate::{
+    constants::Voigt6,
+    kinematics::{strain_map, BondGeometry},
+    StaticError,
+};
+use nalgebra::Matrix6;
+use pericell_core::{BondKinematics, BondNetwork, Mat3, Packing};
 use serde::{Deserialize, Serialize};
 
 /// The affine Voigt stiffness `D` of the bond list (Pa), using each bond's
@@ -68,6 +96,51 @@ pub fn affine_stiffness(
     ))
 }
 
+/// The affine stiffness of the bond list for a bond kinematics (Pa): for
+/// mid-branch [`affine_stiffness`], for YADE `D_Y` with every bond's shear
+/// modulus scaled by its `a = (r_i + r_j)/l` (see the module docs).
+pub fn affine_stiffness_for(
+    packing: &Packing,
+    network: &BondNetwork,
+    young: f64,
+    shear: f64,
+    kinematics: BondKinematics,
+) -> Result<Voigt6, StaticError> {
+    if kinematics == BondKinematics::MidBranch {
+        return affine_stiffness(packing, network, young, shear);
+    }
+    check_moduli(young, shear)?;
+    let geoms = BondGeometry::of_network(packing, network)?;
+    let mut d = Matrix6::<f64>::zeros();
+    for g in &geoms {
+        let nn = g.normal * g.normal.transpose();
+        let m = nn * young + (Mat3::identity() - nn) * (g.shear_scale(kinematics) * shear);
+        let gn = strain_map(&g.normal);
+        d += gn.transpose() * m * gn * (g.area * g.length);
+    }
+    let d = d / packing.cell().volume();
+    Ok(std::array::from_fn(|i| std::array::from_fn(|j| d[(i, j)])))
+}
+
+/// `⟨a⟩ = Σ A l a / Σ A l` of a bond kinematics, with the current bond
+/// lengths: 1 for mid-branch, `Σ A (r_i + r_j) / Σ A l` for YADE (see the
+/// module docs).
+pub fn mean_shear_scale(
+    packing: &Packing,
+    network: &BondNetwork,
+    kinematics: BondKinematics,
+) -> Result<f64, StaticError> {
+    if kinematics == BondKinematics::MidBranch {
+        return Ok(1.0);
+    }
+    let geoms = BondGeometry::of_network(packing, network)?;
+    let weighted: f64 = geoms
+        .iter()
+        .map(|g| g.area * g.length * g.shear_scale(kinematics))
+        .sum();
+    Ok(weighted / geoms.iter().map(|g| g.area * g.length).sum::<f64>())
+}
+
 /// The isotropic estimate of the affine stiffness (closed form).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct IsotropicEstimate {
@@ -85,8 +158,20 @@ pub fn isotropic_estimate(
     young: f64,
     shear: f64,
 ) -> Result<IsotropicEstimate, StaticError> {
+    isotropic_estimate_scaled(bond_volume_fraction, 1.0, young, shear)
+}
+
+/// The closed-form isotropic constants for bond volume fraction `c` and
+/// mean shear scale `⟨a⟩` ([`mean_shear_scale`]; 1 for mid-branch):
+/// `E = E_b c (2 + 3⟨a⟩α)/(3 (4 + ⟨a⟩α))`, `ν = (1 − ⟨a⟩α)/(4 + ⟨a⟩α)`.
+pub fn isotropic_estimate_scaled(
+    bond_volume_fraction: f64,
+    mean_shear_scale: f64,
+    young: f64,
+    shear: f64,
+) -> Result<IsotropicEstimate, StaticError> {
     check_moduli(young, shear)?;
-    let alpha = shear / young;
+    let alpha = mean_shear_scale * (shear / young);
     Ok(IsotropicEstimate {
         bond_volume_fraction,
         young: young * bond_volume_fraction * (2.0 + 3.0 * alpha) / (3.0 * (4.0 + alpha)),
@@ -119,9 +204,20 @@ pub fn invert_isotropic_estimate(
     young: f64,
     poisson: f64,
 ) -> (f64, f64) {
-    let alpha = (1.0 - 4.0 * poisson) / (1.0 + poisson);
-    let e_b = young * 3.0 * (4.0 + alpha) / (bond_volume_fraction * (2.0 + 3.0 * alpha));
-    (e_b, alpha)
+    invert_isotropic_estimate_scaled(bond_volume_fraction, 1.0, young, poisson)
+}
+
+/// The inverse of [`isotropic_estimate_scaled`]: `⟨a⟩α = (1 − 4ν)/(1 + ν)`
+/// and the `E_b` that gives `E`. Returns `(E_b, α)`.
+pub fn invert_isotropic_estimate_scaled(
+    bond_volume_fraction: f64,
+    mean_shear_scale: f64,
+    young: f64,
+    poisson: f64,
+) -> (f64, f64) {
+    let scaled = (1.0 - 4.0 * poisson) / (1.0 + poisson);
+    let e_b = young * 3.0 * (4.0 + scaled) / (bond_volume_fraction * (2.0 + 3.0 * scaled));
+    (e_b, scaled / mean_shear_scale)
 }
 
 /// `E_b > 0`, `G_b ≥ 0`, both finite.

@@ -18,12 +18,28 @@
 //! by zeroing their rows and columns and putting a representative stiffness
 //! on their diagonal: the equations decouple with solution 0, the same as
 //! removing the DOFs, while keeping the block structure uniform.
+//!
+//! **Non-symmetric systems** ([`BondKinematics::Yade`], see
+//! [`crate::kinematics`]). The element is `Aᵀ M B` with different force and
+//! kinematic operators, so `K_uu` is not symmetric and `K_Eu ≠ K_uEᵀ`.
+//! [`Layout::assemble_general`] stores `K_uu` on the same block-lower
+//! pattern twice: as the lower blocks of `K_uu` (full diagonal blocks) and
+//! as the lower blocks of `K_uuᵀ`; the block `(q, p)` above the diagonal is
+//! read from the second array, transposed. It also returns `K_Euᵀ` and the
+//! energy-consistent companion `Bᵀ M B` (symmetric, lower storage), which
+//! preconditions the solve. The six macro DOFs are loaded by the bond
+//! forces through the image term: the virial `V σ = Σ_b sym(f ⊗ l)` equals
+//! `Σ_b G(Hk)ᵀ f` at translational equilibrium (the two differ by
+//! `Σ_p G(x_p)ᵀ F_p`, the resultants `F_p` on the particles), so
+//! `K_Eu = Σ_b G(Hk)ᵀ M B_u`, `K_uE = Σ_b A_uᵀ M N G(Hk)` and
+//! `K_EE = Σ_b G(Hk)ᵀ M N G(Hk)` (symmetric, as `M N` is).
 
 use crate::{
     kinematics::{BondGeometry, Mat36},
     mechanisms::{Dofs, Survivors},
 };
 use nalgebra::{Matrix6, Vector6};
+use pericell_core::BondKinematics;
 use rayon::prelude::*;
 
 /// Marks a particle that is not a node.
@@ -89,6 +105,32 @@ pub(crate) struct Assembled {
     pub k_ue: Vec<f64>,
     /// `K_EE`.
     pub k_ee: Matrix6<f64>,
+    /// The parts of a non-symmetric system; `None` when `K_uu` is symmetric
+    /// and `K_Eu = K_uEᵀ`.
+    pub general: Option<General>,
+}
+
+/// The parts of a non-symmetric system (see the module docs).
+#[derive(Debug, Clone)]
+pub(crate) struct General {
+    /// `K_uuᵀ` on [`Layout::row_idx`] (the blocks above the diagonal of
+    /// `K_uu`, transposed into the lower slots).
+    pub transposed: Vec<f64>,
+    /// `K_Euᵀ`, `ndof × 6`, column-major.
+    pub k_eu_t: Vec<f64>,
+    /// The energy-consistent companion `Bᵀ M B` on [`Layout::row_idx`].
+    pub companion: Vec<f64>,
+}
+
+/// The element blocks of one bond in scaled DOFs (first `b` rows and
+/// columns used): `K_pq = A_pᵀ M B_q`, the companion `B_pᵀ M B_q`, and the
+/// couplings to the macro-strains.
+struct Element {
+    k: [[Matrix6<f64>; 2]; 2],
+    companion: [[Matrix6<f64>; 2]; 2],
+    k_ue: [Matrix6<f64>; 2],
+    k_eu_t: [Matrix6<f64>; 2],
+    k_ee: Matrix6<f64>,
 }
 
 impl Layout {
@@ -270,6 +312,139 @@ impl Layout {
             add_coupling(&mut k_ue, ndof, nb.nj * b, &(qj.transpose() * mg), b);
         }
         // The fixed translations: a representative diagonal value.
+        let scale = self.fixed_scale(&values);
+        self.set_fixed(&mut values, scale);
+        Assembled {
+            values,
+            k_ue,
+            k_ee: 0.5 * (k_ee + k_ee.transpose()),
+            general: None,
+        }
+    }
+
+    /// The kinematic (`B`) and force (`A`) operators of a bond for
+    /// `kinematics`, in scaled DOFs, with the fixed node's translations
+    /// zeroed: `([B_i, B_j], [A_i, A_j])`.
+    fn general_operators(
+        &self,
+        nb: &NodeBond,
+        g: &BondGeometry,
+        kinematics: BondKinematics,
+    ) -> ([Mat36; 2], [Mat36; 2]) {
+        let ops = g.operators(kinematics);
+        let mut kin = [Mat36::zeros(); 2];
+        let mut force = [Mat36::zeros(); 2];
+        for (end, sign) in [(0, -1.0), (1, 1.0)] {
+            if [nb.ni, nb.nj][end] != self.fixed {
+                kin[end]
+                    .fixed_view_mut::<3, 3>(0, 0)
+                    .copy_from(&(ops.translation * sign));
+                force[end]
+                    .fixed_view_mut::<3, 3>(0, 0)
+                    .copy_from(&(pericell_core::Mat3::identity() * sign));
+            }
+            if self.b == 6 {
+                let (r, t) = (ops.rotation[end], ops.torques[end]);
+                kin[end]
+                    .fixed_view_mut::<3, 3>(0, 3)
+                    .copy_from(&(r / self.rot_scale));
+                force[end]
+                    .fixed_view_mut::<3, 3>(0, 3)
+                    .copy_from(&(t / self.rot_scale));
+            }
+        }
+        (kin, force)
+    }
+
+    /// The element blocks of one bond.
+    fn element(
+        &self,
+        nb: &NodeBond,
+        g: &BondGeometry,
+        moduli: (f64, f64),
+        kinematics: BondKinematics,
+    ) -> Element {
+        let m = g.material(moduli.0, moduli.1);
+        let ge = g.image_strain();
+        let (mut kin, mut force) = self.general_operators(nb, g, kinematics);
+        if nb.ni == nb.nj {
+            // A bond to the particle's own image: one node.
+            kin = [kin[0] + kin[1], Mat36::zeros()];
+            force = [force[0] + force[1], Mat36::zeros()];
+        }
+        let mb = kin.map(|q| m * q);
+        let mng = m * g.operators(kinematics).translation * ge;
+        let mg = m * ge;
+        Element {
+            k: [0, 1].map(|p| [0, 1].map(|q| force[p].transpose() * mb[q])),
+            companion: [0, 1].map(|p| [0, 1].map(|q| kin[p].transpose() * mb[q])),
+            k_ue: force.map(|a| a.transpose() * mng),
+            k_eu_t: kin.map(|q| q.transpose() * mg),
+            k_ee: ge.transpose() * mng,
+        }
+    }
+
+    /// Assemble the non-symmetric system of `kinematics` (see the module
+    /// docs) for the bond moduli `E_b`, `G_b`.
+    pub fn assemble_general(
+        &self,
+        geoms: &[BondGeometry],
+        young: f64,
+        shear: f64,
+        kinematics: BondKinematics,
+    ) -> Assembled {
+        let (b, ndof) = (self.b, self.ndof());
+        let mut values = vec![0.0; self.row_idx.len()];
+        let mut transposed = vec![0.0; self.row_idx.len()];
+        let mut companion = vec![0.0; self.row_idx.len()];
+        let mut k_ue = vec![0.0; ndof * 6];
+        let mut k_eu_t = vec![0.0; ndof * 6];
+        let mut k_ee = Matrix6::<f64>::zeros();
+        for nb in &self.bonds {
+            let el = self.element(nb, &geoms[nb.geom], (young, shear), kinematics);
+            k_ee += el.k_ee;
+            let nodes: &[usize] = if nb.ni == nb.nj {
+                &[nb.ni]
+            } else {
+                &[nb.ni, nb.nj]
+            };
+            for (p, &np) in nodes.iter().enumerate() {
+                add_coupling(&mut k_ue, ndof, np * b, &el.k_ue[p], b);
+                add_coupling(&mut k_eu_t, ndof, np * b, &el.k_eu_t[p], b);
+                let slot = [nb.slot_ii, nb.slot_jj][p];
+                add_block(&mut values, slot, &el.k[p][p], b);
+                add_block(&mut transposed, slot, &el.k[p][p].transpose(), b);
+                add_diagonal(&mut companion, slot, &el.companion[p][p], b);
+            }
+            if nb.ni != nb.nj {
+                // Slot (max, min): K_{max,min} in `values`, K_{min,max}ᵀ in
+                // `transposed`.
+                let (lo, hi) = if nb.ni > nb.nj { (1, 0) } else { (0, 1) };
+                add_block(&mut values, nb.slot_off, &el.k[hi][lo], b);
+                add_block(&mut transposed, nb.slot_off, &el.k[lo][hi].transpose(), b);
+                add_block(&mut companion, nb.slot_off, &el.companion[hi][lo], b);
+            }
+        }
+        let scale = self.fixed_scale(&values);
+        self.set_fixed(&mut values, scale);
+        self.set_fixed(&mut transposed, scale);
+        let scale = self.fixed_scale(&companion);
+        self.set_fixed(&mut companion, scale);
+        Assembled {
+            values,
+            k_ue,
+            k_ee: 0.5 * (k_ee + k_ee.transpose()),
+            general: Some(General {
+                transposed,
+                k_eu_t,
+                companion,
+            }),
+        }
+    }
+
+    /// The mean positive translational diagonal entry: the stiffness put on
+    /// the fixed translations.
+    fn fixed_scale(&self, values: &[f64]) -> f64 {
         let mut diag_sum = 0.0;
         let mut count = 0usize;
         for q in 0..self.nodes() {
@@ -282,19 +457,17 @@ impl Layout {
                 }
             }
         }
-        let scale = if count > 0 {
+        if count > 0 {
             diag_sum / count as f64
         } else {
             1.0
-        };
+        }
+    }
+
+    fn set_fixed(&self, values: &mut [f64], scale: f64) {
         let s = self.diagonal_slot(self.fixed);
         for r in 0..3 {
             values[s.at(r, r)] = scale;
-        }
-        Assembled {
-            values,
-            k_ue,
-            k_ee: 0.5 * (k_ee + k_ee.transpose()),
         }
     }
 
@@ -302,6 +475,12 @@ impl Layout {
     /// the block-lower storage (off-diagonal blocks act twice). Columns run
     /// in parallel, each in a fixed order.
     pub fn multiply(&self, values: &[f64], x: &[f64], y: &mut [f64]) {
+        self.multiply_general(values, values, x, y);
+    }
+
+    /// `y = K_uu x` for a non-symmetric `K_uu` given by the lower blocks of
+    /// `K_uu` (`lower`) and of `K_uuᵀ` (`transposed`).
+    pub fn multiply_general(&self, lower: &[f64], transposed: &[f64], x: &[f64], y: &mut [f64]) {
         let n = self.ndof();
         let b = self.b;
         y.par_chunks_mut(n)
@@ -311,10 +490,14 @@ impl Layout {
                 for j in 0..n {
                     let jb = j / b;
                     let range = self.col_ptr[j]..self.col_ptr[j + 1];
-                    for (&i, &v) in self.row_idx[range.clone()].iter().zip(&values[range]) {
+                    let entries = self.row_idx[range.clone()]
+                        .iter()
+                        .zip(&lower[range.clone()])
+                        .zip(&transposed[range]);
+                    for ((&i, &v), &w) in entries {
                         yc[i] += v * xc[j];
                         if i / b != jb {
-                            yc[j] += v * xc[i];
+                            yc[j] += w * xc[i];
                         }
                     }
                 }
@@ -327,6 +510,15 @@ fn add_diagonal(values: &mut [f64], s: Slot, k: &Matrix6<f64>, b: usize) {
     for c in 0..b {
         for r in 0..b {
             values[s.at(r, c)] += 0.5 * (k[(r, c)] + k[(c, r)]);
+        }
+    }
+}
+
+/// Add a `b×b` block as it is.
+fn add_block(values: &mut [f64], s: Slot, k: &Matrix6<f64>, b: usize) {
+    for c in 0..b {
+        for r in 0..b {
+            values[s.at(r, c)] += k[(r, c)];
         }
     }
 }

@@ -3,7 +3,13 @@
 //!
 //! 1. **Closed form** (the isotropic estimate of `crate::analytical`): `ν = (1 − α)/(4 + α)` gives
 //!    `α = (1 − 4ν)/(1 + ν)`, then `E = E_b c (2 + 3α)/(3(4 + α))` gives
-//!    `E_b`. This is the affine (upper-bound) estimate.
+//!    `E_b`. This is the affine (upper-bound) estimate. With YADE
+//!    kinematics `α` is replaced by `⟨a⟩α`
+//!    ([`StaticSolver::mean_shear_scale`]), so the start is
+//!    `α = (1 − 4ν)/((1 + ν)⟨a⟩)`; everything below holds for any
+//!    kinematics, since the solver's stiffness follows its
+//!    [`crate::SolverOptions::kinematics`] and stays linear in `E_b` at fixed
+//!    `α`.
 //! 2. **Range.** The static `ν` decreases with `α`: it is largest for a
 //!    central-force network (`α = 0`) and smallest at the largest admissible
 //!    `α` (`max_shear_ratio`, default 1). The affine estimate gives 0.25 (the
@@ -23,7 +29,8 @@
 //! tensor ([`crate::constants::nearest_isotropic`]).
 
 use crate::{
-    analytical::invert_isotropic_estimate, constants::nearest_isotropic, StaticError, StaticSolver,
+    analytical::invert_isotropic_estimate_scaled, constants::nearest_isotropic, StaticError,
+    StaticSolver,
 };
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -195,7 +202,8 @@ pub fn calibrate(
         });
     }
     let c = solver.bond_volume_fraction();
-    let (e_b0, alpha0) = invert_isotropic_estimate(c, young, poisson);
+    let (e_b0, alpha0) =
+        invert_isotropic_estimate_scaled(c, solver.mean_shear_scale(), young, poisson);
     let closed_form = ClosedFormStart {
         young_bond: e_b0,
         shear_ratio: alpha0,

@@ -25,8 +25,13 @@
 //! a minimum of energy, its error is quadratic in the error of the solution:
 //! a relative residual of 10⁻⁹ gives the stiffness to round-off.
 
-use crate::{assembly::Layout, StaticError};
-use faer::{linalg::solvers::Solve, Mat, Side};
+use crate::{
+    assembly::{Assembled, Layout},
+    direct::{DirectFactor, DirectSymbolic},
+    gmres::{gmres, GmresSettings},
+    StaticError,
+};
+use faer::{linalg::solvers::Solve, Mat, MatMut, Par, Side};
 use nalgebra::SMatrix;
 use pericell_core::{Mat3, Vec3};
 use rayon::prelude::*;
@@ -42,7 +47,7 @@ const MAX_AGGREGATES: usize = 600;
 const CHUNK_NODES: usize = 256;
 
 /// `B` DOFs × `NRHS` columns of one node.
-type Node<const B: usize> = [[f64; NRHS]; B];
+pub(crate) type Node<const B: usize> = [[f64; NRHS]; B];
 
 /// The block-row pattern of `K_uu` and the coarse aggregates (geometry only;
 /// no bond moduli).
@@ -178,13 +183,84 @@ impl BlockRows {
         max_iterations: usize,
     ) -> Result<CgReport, StaticError> {
         let clock = std::time::Instant::now();
-        let system = Numeric::<B>::new(self, layout, values)?;
+        let matrix = BlockMatrix::<B>::new(self, values, values);
+        let pre = TwoLevel::new(&matrix, layout)?;
         let setup = clock.elapsed().as_secs_f64();
         let b = gather::<B>(rhs);
         let mut xn = gather::<B>(x);
-        let iterations = system.cg(&b, &mut xn, tolerance, max_iterations)?;
+        let iterations = cg(&matrix, &pre, &b, &mut xn, tolerance, max_iterations)?;
         scatter::<B>(&xn, x);
         Ok(CgReport { iterations, setup })
+    }
+}
+
+/// The preconditioner of a non-symmetric system: the Cholesky factor of its
+/// energy-consistent companion, or (`None`) the companion's two-level
+/// preconditioner.
+pub(crate) type CompanionFactor<'a> = Option<(&'a DirectSymbolic, &'a DirectFactor)>;
+
+impl BlockRows {
+    /// Solve the non-symmetric `K_uu X = rhs` of `asm` (which must hold its
+    /// [`crate::assembly::General`] parts) by GMRES from the start `x`,
+    /// preconditioned by the companion `Bᵀ M B` (see [`crate::gmres`]).
+    pub fn solve_general(
+        &self,
+        layout: &Layout,
+        asm: &Assembled,
+        rhs: &[f64],
+        x: &mut [f64],
+        factor: CompanionFactor<'_>,
+        settings: GmresSettings,
+    ) -> Result<CgReport, StaticError> {
+        match self.b {
+            3 => self.solve_general_b::<3>(layout, asm, rhs, x, factor, settings),
+            6 => self.solve_general_b::<6>(layout, asm, rhs, x, factor, settings),
+            b => unreachable!("{b} DOFs per particle"),
+        }
+    }
+
+    fn solve_general_b<const B: usize>(
+        &self,
+        layout: &Layout,
+        asm: &Assembled,
+        rhs: &[f64],
+        x: &mut [f64],
+        factor: CompanionFactor<'_>,
+        settings: GmresSettings,
+    ) -> Result<CgReport, StaticError> {
+        let clock = std::time::Instant::now();
+        let general = asm.general.as_ref().expect("a non-symmetric system");
+        let matrix = BlockMatrix::<B>::new(self, &asm.values, &general.transposed);
+        let op = |v: &[Node<B>], y: &mut [Node<B>]| matrix.multiply(v, y);
+        let b = gather::<B>(rhs);
+        let mut xn = gather::<B>(x);
+        let iterations = match factor {
+            Some((symbolic, f)) => {
+                let setup = clock.elapsed().as_secs_f64();
+                let pre = |r: &[Node<B>], z: &mut [Node<B>]| {
+                    let mut cm = vec![0.0; r.len() * B * NRHS];
+                    scatter::<B>(r, &mut cm);
+                    let ndof = r.len() * B;
+                    let rhs = MatMut::from_column_major_slice_mut(&mut cm, ndof, NRHS);
+                    symbolic.solve(f, rhs, Par::rayon(0));
+                    z.copy_from_slice(&gather::<B>(&cm));
+                };
+                let it = gmres(op, pre, &b, &mut xn, settings)?;
+                (it, setup)
+            }
+            None => {
+                let companion = BlockMatrix::<B>::new(self, &general.companion, &general.companion);
+                let two = TwoLevel::new(&companion, layout)?;
+                let setup = clock.elapsed().as_secs_f64();
+                let pre = |r: &[Node<B>], z: &mut [Node<B>]| two.precondition(r, z);
+                (gmres(op, pre, &b, &mut xn, settings)?, setup)
+            }
+        };
+        scatter::<B>(&xn, x);
+        Ok(CgReport {
+            iterations: iterations.0,
+            setup: iterations.1,
+        })
     }
 }
 
@@ -208,19 +284,16 @@ fn scatter<const B: usize>(nodes: &[Node<B>], cm: &mut [f64]) {
     }
 }
 
-/// The numeric system: block rows, block-Jacobi inverses and the coarse
-/// correction.
-struct Numeric<'a, const B: usize> {
+/// `K_uu` by block rows, both triangles.
+pub(crate) struct BlockMatrix<'a, const B: usize> {
     rows: &'a BlockRows,
     val: Vec<[[f64; B]; B]>,
-    inv_diag: Vec<[[f64; B]; B]>,
-    /// Per node, the `B × 6` rigid-mode block of its aggregate.
-    modes: Vec<[[f64; 6]; B]>,
-    coarse: Option<faer::linalg::solvers::Llt<f64>>,
 }
 
-impl<'a, const B: usize> Numeric<'a, B> {
-    fn new(rows: &'a BlockRows, layout: &Layout, values: &[f64]) -> Result<Self, StaticError> {
+impl<'a, const B: usize> BlockMatrix<'a, B> {
+    /// The blocks of `K_uu` from its lower blocks (`lower`) and those of
+    /// `K_uuᵀ` (`transposed`; the same array for a symmetric matrix).
+    pub fn new(rows: &'a BlockRows, lower: &[f64], transposed: &[f64]) -> Self {
         let mut val = vec![[[0.0; B]; B]; rows.col.len()];
         val.par_iter_mut()
             .zip(rows.src.par_iter())
@@ -228,76 +301,14 @@ impl<'a, const B: usize> Numeric<'a, B> {
                 for (r, row) in blk.iter_mut().enumerate() {
                     for (c, v) in row.iter_mut().enumerate() {
                         *v = if t {
-                            values[base + r * stride + c]
+                            transposed[base + r * stride + c]
                         } else {
-                            values[base + c * stride + r]
+                            lower[base + c * stride + r]
                         };
                     }
                 }
             });
-        let n = rows.row_ptr.len() - 1;
-        let mut inv_diag = vec![[[0.0; B]; B]; n];
-        for (p, inv_p) in inv_diag.iter_mut().enumerate() {
-            let e = (rows.row_ptr[p]..rows.row_ptr[p + 1])
-                .find(|&e| rows.col[e] == p)
-                .expect("diagonal block");
-            let d = SMatrix::<f64, B, B>::from_fn(|r, c| val[e][r][c]);
-            let inv = d
-                .cholesky()
-                .ok_or(StaticError::CollectiveMechanism {
-                    particle: layout.node_particle[p],
-                })?
-                .inverse();
-            for (r, row) in inv_p.iter_mut().enumerate() {
-                for (c, v) in row.iter_mut().enumerate() {
-                    *v = inv[(r, c)];
-                }
-            }
-        }
-        let modes = (0..n).map(|q| rigid_modes::<B>(rows, q)).collect();
-        let mut this = Self {
-            rows,
-            val,
-            inv_diag,
-            modes,
-            coarse: None,
-        };
-        this.coarse = this.coarse_factor();
-        Ok(this)
-    }
-
-    /// `Pᵀ K P`, dense, factorized. A tiny diagonal shift keeps it definite
-    /// when an aggregate is too small to carry all six modes (any SPD
-    /// preconditioner is valid; see the module docs).
-    fn coarse_factor(&self) -> Option<faer::linalg::solvers::Llt<f64>> {
-        let na = self.rows.aggregates();
-        if na < 2 {
-            // One aggregate: its rigid modes are the (fixed) rigid motions.
-            return None;
-        }
-        let nc = 6 * na;
-        let mut a = Mat::<f64>::zeros(nc, nc);
-        for p in 0..self.nodes() {
-            let ap = self.rows.aggregate[p];
-            let pp = SMatrix::<f64, B, 6>::from_fn(|r, c| self.modes[p][r][c]);
-            for e in self.rows.row_ptr[p]..self.rows.row_ptr[p + 1] {
-                let q = self.rows.col[e];
-                let aq = self.rows.aggregate[q];
-                let k = SMatrix::<f64, B, B>::from_fn(|r, c| self.val[e][r][c]);
-                let pq = SMatrix::<f64, B, 6>::from_fn(|r, c| self.modes[q][r][c]);
-                let blk = pp.transpose() * k * pq;
-                for r in 0..6 {
-                    for c in 0..6 {
-                        a[(6 * ap + r, 6 * aq + c)] += blk[(r, c)];
-                    }
-                }
-            }
-        }
-        let dmax = (0..nc).map(|i| a[(i, i)]).fold(0.0, f64::max);
-        for i in 0..nc {
-            a[(i, i)] += 1e-12 * dmax;
-        }
-        a.llt(Side::Lower).ok()
+        Self { rows, val }
     }
 
     fn nodes(&self) -> usize {
@@ -307,7 +318,7 @@ impl<'a, const B: usize> Numeric<'a, B> {
     /// `y = K x`. Row by row of each block row, so that only one row of
     /// `NRHS` accumulators is live (they stay in registers), reading the
     /// block row's `x` blocks from cache `B` times.
-    fn multiply(&self, x: &[Node<B>], y: &mut [Node<B>]) {
+    pub fn multiply(&self, x: &[Node<B>], y: &mut [Node<B>]) {
         y.par_chunks_mut(CHUNK_NODES)
             .enumerate()
             .for_each(|(ch, yc)| {
@@ -330,9 +341,88 @@ impl<'a, const B: usize> Numeric<'a, B> {
                 }
             });
     }
+}
+
+/// The two-level preconditioner of a symmetric positive definite block
+/// matrix: block-Jacobi inverses and the coarse correction.
+pub(crate) struct TwoLevel<'a, const B: usize> {
+    rows: &'a BlockRows,
+    inv_diag: Vec<[[f64; B]; B]>,
+    /// Per node, the `B × 6` rigid-mode block of its aggregate.
+    modes: Vec<[[f64; 6]; B]>,
+    coarse: Option<faer::linalg::solvers::Llt<f64>>,
+}
+
+impl<'a, const B: usize> TwoLevel<'a, B> {
+    pub fn new(matrix: &BlockMatrix<'a, B>, layout: &Layout) -> Result<Self, StaticError> {
+        let rows = matrix.rows;
+        let val = &matrix.val;
+        let n = matrix.nodes();
+        let mut inv_diag = vec![[[0.0; B]; B]; n];
+        for (p, inv_p) in inv_diag.iter_mut().enumerate() {
+            let e = (rows.row_ptr[p]..rows.row_ptr[p + 1])
+                .find(|&e| rows.col[e] == p)
+                .expect("diagonal block");
+            let d = SMatrix::<f64, B, B>::from_fn(|r, c| val[e][r][c]);
+            let inv = d
+                .cholesky()
+                .ok_or(StaticError::CollectiveMechanism {
+                    particle: layout.node_particle[p],
+                })?
+                .inverse();
+            for (r, row) in inv_p.iter_mut().enumerate() {
+                for (c, v) in row.iter_mut().enumerate() {
+                    *v = inv[(r, c)];
+                }
+            }
+        }
+        let modes = (0..n).map(|q| rigid_modes::<B>(rows, q)).collect();
+        let mut this = Self {
+            rows,
+            inv_diag,
+            modes,
+            coarse: None,
+        };
+        this.coarse = this.coarse_factor(matrix);
+        Ok(this)
+    }
+
+    /// `Pᵀ K P`, dense, factorized. A tiny diagonal shift keeps it definite
+    /// when an aggregate is too small to carry all six modes (any SPD
+    /// preconditioner is valid; see the module docs).
+    fn coarse_factor(&self, matrix: &BlockMatrix<B>) -> Option<faer::linalg::solvers::Llt<f64>> {
+        let na = self.rows.aggregates();
+        if na < 2 {
+            // One aggregate: its rigid modes are the (fixed) rigid motions.
+            return None;
+        }
+        let nc = 6 * na;
+        let mut a = Mat::<f64>::zeros(nc, nc);
+        for p in 0..matrix.nodes() {
+            let ap = self.rows.aggregate[p];
+            let pp = SMatrix::<f64, B, 6>::from_fn(|r, c| self.modes[p][r][c]);
+            for e in self.rows.row_ptr[p]..self.rows.row_ptr[p + 1] {
+                let q = self.rows.col[e];
+                let aq = self.rows.aggregate[q];
+                let k = SMatrix::<f64, B, B>::from_fn(|r, c| matrix.val[e][r][c]);
+                let pq = SMatrix::<f64, B, 6>::from_fn(|r, c| self.modes[q][r][c]);
+                let blk = pp.transpose() * k * pq;
+                for r in 0..6 {
+                    for c in 0..6 {
+                        a[(6 * ap + r, 6 * aq + c)] += blk[(r, c)];
+                    }
+                }
+            }
+        }
+        let dmax = (0..nc).map(|i| a[(i, i)]).fold(0.0, f64::max);
+        for i in 0..nc {
+            a[(i, i)] += 1e-12 * dmax;
+        }
+        a.llt(Side::Lower).ok()
+    }
 
     /// `z = M⁻¹ r`.
-    fn precondition(&self, r: &[Node<B>], z: &mut [Node<B>]) {
+    pub fn precondition(&self, r: &[Node<B>], z: &mut [Node<B>]) {
         z.par_iter_mut()
             .zip(r.par_iter())
             .zip(self.inv_diag.par_iter())
@@ -391,99 +481,100 @@ impl<'a, const B: usize> Numeric<'a, B> {
             }
         });
     }
+}
 
-    /// Preconditioned CG from the start `x`; returns the iterations.
-    fn cg(
-        &self,
-        rhs: &[Node<B>],
-        x: &mut [Node<B>],
-        tolerance: f64,
-        max_iterations: usize,
-    ) -> Result<usize, StaticError> {
-        let n = x.len();
-        let zero = [[0.0; NRHS]; B];
-        let bnorm = dots::<B>(rhs, rhs).map(f64::sqrt);
-        let mut r = vec![zero; n];
-        self.multiply(x, &mut r);
-        r.par_iter_mut().zip(rhs.par_iter()).for_each(|(ri, bi)| {
+/// Preconditioned CG from the start `x`; returns the iterations.
+fn cg<const B: usize>(
+    matrix: &BlockMatrix<B>,
+    pre: &TwoLevel<B>,
+    rhs: &[Node<B>],
+    x: &mut [Node<B>],
+    tolerance: f64,
+    max_iterations: usize,
+) -> Result<usize, StaticError> {
+    let n = x.len();
+    let zero = [[0.0; NRHS]; B];
+    let bnorm = dots::<B>(rhs, rhs).map(f64::sqrt);
+    let mut r = vec![zero; n];
+    matrix.multiply(x, &mut r);
+    r.par_iter_mut().zip(rhs.par_iter()).for_each(|(ri, bi)| {
+        for d in 0..B {
+            for k in 0..NRHS {
+                ri[d][k] = bi[d][k] - ri[d][k];
+            }
+        }
+    });
+    let mut z = vec![zero; n];
+    pre.precondition(&r, &mut z);
+    let mut p = z.clone();
+    let mut q = vec![zero; n];
+    let mut rz = dots::<B>(&r, &z);
+    let mut done = [false; NRHS];
+    let relative = |r: &[Node<B>]| -> [f64; NRHS] {
+        let rn = dots::<B>(r, r).map(f64::sqrt);
+        std::array::from_fn(|k| {
+            if bnorm[k] > 0.0 {
+                rn[k] / bnorm[k]
+            } else {
+                0.0
+            }
+        })
+    };
+    let mut res = relative(&r);
+    let mut it = 0;
+    loop {
+        for k in 0..NRHS {
+            done[k] = done[k] || res[k] <= tolerance;
+        }
+        if done.iter().all(|d| *d) {
+            return Ok(it);
+        }
+        if it >= max_iterations {
+            return Err(StaticError::NotConverged {
+                iterations: it,
+                residual: res.iter().cloned().fold(0.0, f64::max),
+                tolerance,
+            });
+        }
+        matrix.multiply(&p, &mut q);
+        let pq = dots::<B>(&p, &q);
+        let alpha: [f64; NRHS] = std::array::from_fn(|k| {
+            if done[k] || pq[k] <= 0.0 {
+                0.0
+            } else {
+                rz[k] / pq[k]
+            }
+        });
+        x.par_iter_mut()
+            .zip(r.par_iter_mut())
+            .zip(p.par_iter().zip(q.par_iter()))
+            .for_each(|((xi, ri), (pi, qi))| {
+                for d in 0..B {
+                    for k in 0..NRHS {
+                        xi[d][k] += alpha[k] * pi[d][k];
+                        ri[d][k] -= alpha[k] * qi[d][k];
+                    }
+                }
+            });
+        res = relative(&r);
+        pre.precondition(&r, &mut z);
+        let rz_new = dots::<B>(&r, &z);
+        let beta: [f64; NRHS] = std::array::from_fn(|k| {
+            if done[k] || rz[k] == 0.0 {
+                0.0
+            } else {
+                rz_new[k] / rz[k]
+            }
+        });
+        rz = rz_new;
+        p.par_iter_mut().zip(z.par_iter()).for_each(|(pi, zi)| {
             for d in 0..B {
                 for k in 0..NRHS {
-                    ri[d][k] = bi[d][k] - ri[d][k];
+                    pi[d][k] = zi[d][k] + beta[k] * pi[d][k];
                 }
             }
         });
-        let mut z = vec![zero; n];
-        self.precondition(&r, &mut z);
-        let mut p = z.clone();
-        let mut q = vec![zero; n];
-        let mut rz = dots::<B>(&r, &z);
-        let mut done = [false; NRHS];
-        let relative = |r: &[Node<B>]| -> [f64; NRHS] {
-            let rn = dots::<B>(r, r).map(f64::sqrt);
-            std::array::from_fn(|k| {
-                if bnorm[k] > 0.0 {
-                    rn[k] / bnorm[k]
-                } else {
-                    0.0
-                }
-            })
-        };
-        let mut res = relative(&r);
-        let mut it = 0;
-        loop {
-            for k in 0..NRHS {
-                done[k] = done[k] || res[k] <= tolerance;
-            }
-            if done.iter().all(|d| *d) {
-                return Ok(it);
-            }
-            if it >= max_iterations {
-                return Err(StaticError::NotConverged {
-                    iterations: it,
-                    residual: res.iter().cloned().fold(0.0, f64::max),
-                    tolerance,
-                });
-            }
-            self.multiply(&p, &mut q);
-            let pq = dots::<B>(&p, &q);
-            let alpha: [f64; NRHS] = std::array::from_fn(|k| {
-                if done[k] || pq[k] <= 0.0 {
-                    0.0
-                } else {
-                    rz[k] / pq[k]
-                }
-            });
-            x.par_iter_mut()
-                .zip(r.par_iter_mut())
-                .zip(p.par_iter().zip(q.par_iter()))
-                .for_each(|((xi, ri), (pi, qi))| {
-                    for d in 0..B {
-                        for k in 0..NRHS {
-                            xi[d][k] += alpha[k] * pi[d][k];
-                            ri[d][k] -= alpha[k] * qi[d][k];
-                        }
-                    }
-                });
-            res = relative(&r);
-            self.precondition(&r, &mut z);
-            let rz_new = dots::<B>(&r, &z);
-            let beta: [f64; NRHS] = std::array::from_fn(|k| {
-                if done[k] || rz[k] == 0.0 {
-                    0.0
-                } else {
-                    rz_new[k] / rz[k]
-                }
-            });
-            rz = rz_new;
-            p.par_iter_mut().zip(z.par_iter()).for_each(|(pi, zi)| {
-                for d in 0..B {
-                    for k in 0..NRHS {
-                        pi[d][k] = zi[d][k] + beta[k] * pi[d][k];
-                    }
-                }
-            });
-            it += 1;
-        }
+        it += 1;
     }
 }
 
@@ -526,7 +617,7 @@ fn block_mul_add<const B: usize>(acc: &mut Node<B>, a: &[[f64; B]; B], x: &Node<
 }
 
 /// Per-column dot products, summed over fixed chunks in order.
-fn dots<const B: usize>(a: &[Node<B>], b: &[Node<B>]) -> [f64; NRHS] {
+pub(crate) fn dots<const B: usize>(a: &[Node<B>], b: &[Node<B>]) -> [f64; NRHS] {
     let parts: Vec<[f64; NRHS]> = a
         .par_chunks(CHUNK_NODES * 8)
         .zip(b.par_chunks(CHUNK_NODES * 8))

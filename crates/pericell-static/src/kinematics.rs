@@ -24,10 +24,45 @@
 //! rotated into the bond frame `(n, t1, t2)`, and the rotation cancels.
 //! A rigid motion of the pair (equal translations, or a rotation `ω` with
 //! `u = ω × x`, `θ = ω`) gives `Δu_c = 0`.
+//!
+//! **Other bond kinematics** ([`BondKinematics`]). In general the bond force
+//! `f` (on `i`; `−f` on `j`) is `f = M Δ` with the *kinematic vector*
+//!
+//! `Δ = N δl + R_i θ_i + R_j θ_j`,  `δl = u_j − u_i + G(Hk) e`,
+//!
+//! and it acts on the rotations through the torques `τ_i = T_i f`,
+//! `τ_j = T_j f` ([`BondOperators`]), with, linearised at the reference
+//! configuration `d = l0`:
+//!
+//! | | `N` | `R_i`, `R_j` | `T_i`, `T_j` |
+//! |---|---|---|---|
+//! | mid-branch | `I` | `[l/2]×`, `[l/2]×` | `[l/2]×`, `[l/2]×` |
+//! | YADE | `nnᵀ + a (I − nnᵀ)`, `a = (r_i + r_j)/l0` | `r_i [n]×`, `r_j [n]×` | `r_i [n]×`, `r_j [n]×` |
+//!
+//! (`[n]× θ = n × θ = −θ × n`, so `R_i θ_i = −(λ_i θ_i) × n`; YADE's torque
+//! lever `r_i + (d − l0)/2` is `r_i` to first order). For YADE, `F_n = (E_b
+//! A/l0) n·δl` and the shear force is `F_s = (G_b A/l0) P [a δl − (r_i θ_i +
+//! r_j θ_j) × n]`, `P = I − nnᵀ`: the fact sheet's ScGeom increment.
+//!
+//! The loads of the bond on the DOFs, written as the internal forces
+//! `r = K x` (minus the forces on the particles), are `r_ui = −f`,
+//! `r_uj = f`, `r_θi = −τ_i = T_iᵀ f`, `r_θj = T_jᵀ f`, so the element
+//! stiffness is `K_e = Aᵀ M B` with the kinematic operator
+//! `B = [−N, R_i, N, R_j]` and the force operator `A = [−I, T_i, I, T_j]`.
+//! For mid-branch `A = B` and `K_e` is the (symmetric) Hessian of the energy
+//! `½ Δᵀ M Δ`. For YADE the blocks that couple translations and rotations
+//! differ: `K_{θi,uj} = T_iᵀ M N = −a r_i k_T [n]×` while
+//! `K_{uj,θi}ᵀ = (M R_i)ᵀ = −r_i k_T [n]×` (`k_T = G_b A/l0`), so `K_e` is
+//! **not symmetric** unless `a = 1`. The energy-consistent bond with the
+//! same kinematic vector, whose force is the gradient of `½ Δᵀ M Δ`, would
+//! put `N M Δ` on the translations, i.e. `a F_s` instead of `F_s`: its
+//! stiffness `Bᵀ M B` (symmetric, positive semi-definite) is the solver's
+//! preconditioner for the YADE system. A rigid motion gives `Δ = 0` for
+//! both kinematics (`a l0 = r_i + r_j`).
 
 use crate::StaticError;
 use nalgebra::SMatrix;
-use pericell_core::{cell::shift_vec, BondNetwork, Mat3, Packing, Vec3};
+use pericell_core::{cell::shift_vec, BondKinematics, BondNetwork, Mat3, Packing, Vec3};
 
 /// A 3×6 matrix.
 pub type Mat36 = SMatrix<f64, 3, 6>;
@@ -49,6 +84,8 @@ pub struct BondGeometry {
     pub image: Vec3,
     /// Cross-section `A` (m²).
     pub area: f64,
+    /// Radii `r_i`, `r_j` (m): the levers of [`BondKinematics::Yade`].
+    pub radii: [f64; 2],
 }
 
 impl BondGeometry {
@@ -57,6 +94,7 @@ impl BondGeometry {
     /// packing the network was built from).
     pub fn of_network(packing: &Packing, network: &BondNetwork) -> Result<Vec<Self>, StaticError> {
         let x = packing.positions();
+        let radii = packing.radii();
         let cell = packing.cell();
         network
             .bonds
@@ -90,6 +128,7 @@ impl BondGeometry {
                     normal: branch / length,
                     image: cell.h() * shift_vec(bond.shift),
                     area: bond.area,
+                    radii: [radii[bond.i as usize], radii[bond.j as usize]],
                 })
             })
             .collect()
@@ -129,6 +168,101 @@ impl BondGeometry {
     pub fn energy(&self, young: f64, shear: f64, du: &Vec3) -> f64 {
         0.5 * du.dot(&(self.material(young, shear) * du))
     }
+
+    /// `a`: the factor of the translational shear (1 for mid-branch,
+    /// `(r_i + r_j)/l0` for YADE).
+    pub fn shear_scale(&self, kinematics: BondKinematics) -> f64 {
+        let [ri, rj] = self.radii;
+        kinematics.translation_scale(ri, rj, self.length)
+    }
+
+    /// The linearised operators of the bond for `kinematics` (see the
+    /// module documentation).
+    pub fn operators(&self, kinematics: BondKinematics) -> BondOperators {
+        match kinematics {
+            BondKinematics::MidBranch => {
+                let lever = self.lever();
+                BondOperators {
+                    translation: Mat3::identity(),
+                    rotation: [lever; 2],
+                    torques: [lever; 2],
+                }
+            }
+            BondKinematics::Yade => {
+                let [ri, rj] = self.radii;
+                let d = self.length;
+                let nn = self.normal * self.normal.transpose();
+                let a = kinematics.translation_scale(ri, rj, d);
+                let (li, lj) = kinematics.rotation_levers(ri, rj, d);
+                let (mi, mj) = kinematics.torque_levers(ri, rj, d, d);
+                let arm = |r: f64| cross_matrix(&(self.normal * r));
+                BondOperators {
+                    translation: nn + (Mat3::identity() - nn) * a,
+                    rotation: [arm(li), arm(lj)],
+                    torques: [arm(mi), arm(mj)],
+                }
+            }
+        }
+    }
+
+    /// The kinematic vector `Δ = N δl + R_i θ_i + R_j θ_j` (m) for the given
+    /// end displacements, rotations and Voigt strain; the bond strains are
+    /// `ε_N = n·Δ/l0` and `ε_T = (I − nn) Δ / l0`. For mid-branch it is
+    /// [`BondGeometry::contact_displacement`].
+    pub fn kinematic_vector(
+        &self,
+        kinematics: BondKinematics,
+        end_i: (&Vec3, &Vec3),
+        end_j: (&Vec3, &Vec3),
+        strain: &[f64; 6],
+    ) -> Vec3 {
+        let ((ui, thi), (uj, thj)) = (end_i, end_j);
+        if kinematics == BondKinematics::MidBranch {
+            return self.contact_displacement(ui, thi, uj, thj, strain);
+        }
+        let ops = self.operators(kinematics);
+        let e = nalgebra::Vector6::from_column_slice(strain);
+        let dl = uj - ui + self.image_strain() * e;
+        ops.translation * dl + ops.rotation[0] * thi + ops.rotation[1] * thj
+    }
+
+    /// The force `f = M Δ` on `i` (`−f` on `j`) and the torques on `i` and
+    /// `j` of the kinematic vector `Δ`.
+    pub fn forces(
+        &self,
+        kinematics: BondKinematics,
+        young: f64,
+        shear: f64,
+        delta: &Vec3,
+    ) -> BondForces {
+        let force = self.material(young, shear) * delta;
+        let ops = self.operators(kinematics);
+        BondForces {
+            force,
+            torques: [ops.torques[0] * force, ops.torques[1] * force],
+        }
+    }
+}
+
+/// The linearised operators of one bond (see the module documentation):
+/// `Δ = N δl + R_i θ_i + R_j θ_j`, torques `τ_i = T_i f`, `τ_j = T_j f`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BondOperators {
+    /// `N`: the kinematic vector per unit relative translation `δl`.
+    pub translation: Mat3,
+    /// `R_i`, `R_j`: the kinematic vector per unit rotation of each end.
+    pub rotation: [Mat3; 2],
+    /// `T_i`, `T_j`: the torque on each end per unit bond force.
+    pub torques: [Mat3; 2],
+}
+
+/// The loads of one bond on its two particles.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BondForces {
+    /// Force on `i` (N); `j` gets `−force`.
+    pub force: Vec3,
+    /// Torques on `i` and `j` (N m).
+    pub torques: [Vec3; 2],
 }
 
 /// `[a]×`, the matrix of `v ↦ a × v`.
@@ -166,6 +300,7 @@ mod tests {
             normal: branch.normalize(),
             image,
             area: 0.2,
+            radii: [0.4, 0.6],
         }
     }
 

@@ -18,8 +18,9 @@
 //! floppy pair) escape these local checks; the factorization's pivot check
 //! and the residual check catch them instead.
 
-use crate::kinematics::BondGeometry;
+use crate::kinematics::{BondGeometry, Mat36};
 use nalgebra::{Matrix3, Matrix6};
+use pericell_core::BondKinematics;
 
 /// Smallest admissible ratio of the extreme eigenvalues of a particle's
 /// (unit-modulus) stiffness block.
@@ -53,8 +54,41 @@ pub(crate) struct Survivors {
     pub removed: Vec<u32>,
 }
 
-/// Find the mechanisms of the network for the given DOFs.
-pub(crate) fn find_mechanisms(particles: usize, bonds: &[BondGeometry], dofs: Dofs) -> Survivors {
+/// The kinematic operators `[∓I | [l/2]×]` (mid-branch) or `[∓N | R]` of a
+/// bond, with rotations scaled by the bond length (unit-length levers).
+fn unit_operators(b: &BondGeometry, kinematics: BondKinematics) -> (Mat36, Mat36) {
+    let mut qi = Mat36::zeros();
+    let mut qj = Mat36::zeros();
+    if kinematics == BondKinematics::MidBranch {
+        let s = b.lever() / b.length;
+        for k in 0..3 {
+            qi[(k, k)] = -1.0;
+            qj[(k, k)] = 1.0;
+        }
+        qi.fixed_view_mut::<3, 3>(0, 3).copy_from(&s);
+        qj.fixed_view_mut::<3, 3>(0, 3).copy_from(&s);
+        return (qi, qj);
+    }
+    let ops = b.operators(kinematics);
+    qi.fixed_view_mut::<3, 3>(0, 0)
+        .copy_from(&(-ops.translation));
+    qj.fixed_view_mut::<3, 3>(0, 0).copy_from(&ops.translation);
+    qi.fixed_view_mut::<3, 3>(0, 3)
+        .copy_from(&(ops.rotation[0] / b.length));
+    qj.fixed_view_mut::<3, 3>(0, 3)
+        .copy_from(&(ops.rotation[1] / b.length));
+    (qi, qj)
+}
+
+/// Find the mechanisms of the network for the given DOFs and, with
+/// rotations, bond kinematics (the block is `Σ_b B_bᵀ B_b` with the
+/// kinematic operator `B_b` of [`crate::kinematics`]).
+pub(crate) fn find_mechanisms(
+    particles: usize,
+    bonds: &[BondGeometry],
+    dofs: Dofs,
+    kinematics: BondKinematics,
+) -> Survivors {
     let mut alive = vec![true; particles];
     loop {
         let mut changed = false;
@@ -72,16 +106,7 @@ pub(crate) fn find_mechanisms(particles: usize, bonds: &[BondGeometry], dofs: Do
             degree[j] += 1;
             match dofs {
                 Dofs::Rotating => {
-                    // Unit-length scale for rotations: the lever in units of l.
-                    let s = b.lever() / b.length;
-                    let mut qi = crate::kinematics::Mat36::zeros();
-                    let mut qj = crate::kinematics::Mat36::zeros();
-                    for k in 0..3 {
-                        qi[(k, k)] = -1.0;
-                        qj[(k, k)] = 1.0;
-                    }
-                    qi.fixed_view_mut::<3, 3>(0, 3).copy_from(&s);
-                    qj.fixed_view_mut::<3, 3>(0, 3).copy_from(&s);
+                    let (qi, qj) = unit_operators(b, kinematics);
                     if i == j {
                         let q = qi + qj;
                         rot[i] += q.transpose() * q;
@@ -180,6 +205,8 @@ mod tests {
     use super::*;
     use pericell_core::Vec3;
 
+    const MID: BondKinematics = BondKinematics::MidBranch;
+
     fn bond(i: u32, j: u32, l: Vec3) -> BondGeometry {
         BondGeometry {
             i,
@@ -189,6 +216,7 @@ mod tests {
             normal: l.normalize(),
             image: Vec3::zeros(),
             area: 1.0,
+            radii: [0.5, 0.5],
         }
     }
 
@@ -236,16 +264,26 @@ mod tests {
     fn two_bonds_and_collinear_bonds_are_mechanisms() {
         let (x, y, z) = (Vec3::x(), Vec3::y(), Vec3::z());
         let (n, b) = star(&[x, y]);
-        assert!(find_mechanisms(n, &b, Dofs::Rotating).removed.contains(&0));
+        assert!(find_mechanisms(n, &b, Dofs::Rotating, MID)
+            .removed
+            .contains(&0));
         let (n, b) = star(&[x, -x, x * 0.9]);
-        assert!(find_mechanisms(n, &b, Dofs::Rotating).removed.contains(&0));
+        assert!(find_mechanisms(n, &b, Dofs::Rotating, MID)
+            .removed
+            .contains(&0));
         // Three spread bonds hold a rotating particle...
         let (n, b) = star(&[x, y, -x]);
-        assert!(!find_mechanisms(n, &b, Dofs::Rotating).removed.contains(&0));
+        assert!(!find_mechanisms(n, &b, Dofs::Rotating, MID)
+            .removed
+            .contains(&0));
         // ... but not a central-force one if they are coplanar.
-        assert!(find_mechanisms(n, &b, Dofs::Central).removed.contains(&0));
+        assert!(find_mechanisms(n, &b, Dofs::Central, MID)
+            .removed
+            .contains(&0));
         let (n, b) = star(&[x, y, z]);
-        assert!(!find_mechanisms(n, &b, Dofs::Central).removed.contains(&0));
+        assert!(!find_mechanisms(n, &b, Dofs::Central, MID)
+            .removed
+            .contains(&0));
     }
 
     #[test]
@@ -264,7 +302,7 @@ mod tests {
                 b.push(bond(base + a, base + c, d[((a + c) % 4) as usize]));
             }
         }
-        let s = find_mechanisms(n + 4, &b, Dofs::Central);
+        let s = find_mechanisms(n + 4, &b, Dofs::Central, MID);
         assert_eq!(s.removed, vec![base, base + 1, base + 2, base + 3]);
     }
 }

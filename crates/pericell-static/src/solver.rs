@@ -35,6 +35,25 @@
 //! the one of the affine starting field: arbitrary, but it stores no energy
 //! and carries no stress).
 //!
+//! **YADE kinematics** ([`SolverOptions::kinematics`]). YADE's bond
+//! ([`crate::kinematics`]) is not the gradient of an energy: `K_uu` is not
+//! symmetric and `K_Eu ≠ K_uEᵀ`. Equilibrium is still `K_uu X = −K_uE`
+//! (the resultant force and torque of every particle vanish), and the
+//! stress is the virial of the actual bond forces, `V σ = Σ_b sym(f ⊗ l)`,
+//! so `C = (K_EE − K_Eu K_uu⁻¹ K_uE)/V`, evaluated as `(K_EE + K_Eu X)/V`
+//! and returned as it is (it need not be symmetric; on random packings its
+//! skew part is ~10⁻⁵ of `C11`). `X` comes from right-preconditioned
+//! restarted GMRES ([`crate::gmres`]) preconditioned by the
+//! energy-consistent companion `Bᵀ M B`: with the direct backend its
+//! Cholesky factor (≈ 5 iterations), with the iterative one its two-level
+//! preconditioner (about as many iterations as conjugate gradients need on
+//! the mid-branch system, ≈ 40 at `I_r = 1.5`). The residual check,
+//! determinism and the choice of backend are unchanged. The central-force
+//! system (`G_b = 0`) is the same for every kinematics and stays the
+//! symmetric one; mid-branch gives bitwise the results of the symmetric
+//! solver. The field's `energy` is then the sum of YADE's bond energies
+//! `½ F_n²/k_N + ½ |F_s|²/k_T`, which differs from `½ eᵀ C e V`.
+//!
 //! **Direct or iterative.** The sparse Cholesky factor of a 3D network fills
 //! in (about `N^{4/3}` entries and `N²` work with minimum-degree ordering):
 //! at `I_r = 1.5` (≈ 15 bonds per particle) the factor of N = 2000 particles
@@ -57,6 +76,7 @@ use crate::{
     assembly::{affine_columns, vec6, Assembled, Layout, NO_NODE},
     constants::{from_matrix, invert, ElasticSummary, Voigt6},
     direct::{DirectSymbolic, Prediction},
+    gmres::GmresSettings,
     iterative::{BlockRows, NRHS},
     kinematics::BondGeometry,
     mechanisms::{find_mechanisms, Dofs},
@@ -64,7 +84,7 @@ use crate::{
 };
 use faer::{MatMut, Par};
 use nalgebra::Matrix6;
-use pericell_core::{BondNetwork, Mat3, Packing, Vec3};
+use pericell_core::{BondKinematics, BondNetwork, Mat3, Packing, Vec3};
 use serde::{Deserialize, Serialize};
 use std::{sync::OnceLock, time::Instant};
 
@@ -110,6 +130,21 @@ pub struct SolverOptions {
     /// Largest accepted relative residual `‖K_uu X + K_uE‖/‖K_uE‖` of any
     /// column. Default 10⁻⁶.
     pub residual_tolerance: f64,
+    /// Bond kinematics ([`BondKinematics`], see [`crate::kinematics`]).
+    /// Default mid-branch (the paper); `Yade` gives YADE's periodic `ScGeom`
+    /// bond, whose system is not symmetric (solved by GMRES, see the module
+    /// docs).
+    #[serde(default)]
+    pub kinematics: BondKinematics,
+    /// Basis vectors per GMRES cycle (non-symmetric systems only; each
+    /// holds `6 × DOFs` numbers). Default 80. `cg_tolerance` and
+    /// `cg_max_iterations` are GMRES's tolerance and iteration limit too.
+    #[serde(default = "default_gmres_restart")]
+    pub gmres_restart: usize,
+}
+
+fn default_gmres_restart() -> usize {
+    80
 }
 
 impl Default for SolverOptions {
@@ -121,6 +156,8 @@ impl Default for SolverOptions {
             cg_tolerance: 1e-9,
             cg_max_iterations: 5_000,
             residual_tolerance: 1e-6,
+            kinematics: BondKinematics::MidBranch,
+            gmres_restart: default_gmres_restart(),
         }
     }
 }
@@ -164,13 +201,16 @@ pub struct Timings {
 /// The macroscopic stiffness of one pair of bond moduli.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StaticStiffness {
-    /// Voigt stiffness (Pa), engineering shears.
+    /// Voigt stiffness (Pa), engineering shears. Symmetric for mid-branch
+    /// kinematics; for YADE's the map from strain to virial stress, which
+    /// need not be (see the module docs).
     pub voigt: Voigt6,
     /// Largest relative residual `‖K_uu X + K_uE‖/‖K_uE‖` over the 6 columns.
     pub residual: f64,
     /// Method used.
     pub method: SolverKind,
-    /// Conjugate-gradient iterations (0 for the direct solver).
+    /// Conjugate-gradient iterations (0 for the direct solver), or GMRES
+    /// iterations for YADE kinematics (both backends).
     pub iterations: usize,
     /// Number of particles removed as mechanisms.
     pub removed_particles: usize,
@@ -203,9 +243,12 @@ pub struct Field {
     pub strain: [f64; 6],
     /// Love–Weber stress `(1/V) Σ_b sym(f_b ⊗ l_b)` of the bond forces (Pa).
     pub stress: [f64; 6],
-    /// Sum of the bond energies (J).
+    /// Sum of the bond energies `½ Δᵀ M Δ` (J; for YADE kinematics
+    /// `½ F_n²/k_N + ½ |F_s|²/k_T`, YADE's `elasticEnergy`).
     pub energy: f64,
-    /// `½ eᵀ C e V` (J); equals `energy` at equilibrium.
+    /// `½ eᵀ C e V` (J); equals `energy` at equilibrium for mid-branch
+    /// kinematics (not for YADE's, whose forces are not the gradient of
+    /// the bond energies).
     pub macro_energy: f64,
 }
 
@@ -214,6 +257,13 @@ struct System {
     removed: Vec<u32>,
     backend: Backend,
     info: SystemInfo,
+    /// The kinematics of this system: the solver's, except for the
+    /// central-force system (`G_b = 0`), where every kinematics gives the
+    /// same central bond and the symmetric mid-branch system is used.
+    kinematics: BondKinematics,
+    /// The block rows of a non-symmetric system with the direct backend
+    /// (GMRES multiplies by `K_uu` through them).
+    general_rows: Option<BlockRows>,
 }
 
 enum Backend {
@@ -301,6 +351,28 @@ impl StaticSolver {
         self.geoms.iter().map(|g| g.area * g.length).sum::<f64>() / self.volume
     }
 
+    /// The bond kinematics of the solver.
+    pub fn kinematics(&self) -> BondKinematics {
+        self.options.kinematics
+    }
+
+    /// `⟨a⟩ = Σ A l a / Σ A l`: the bond-volume-weighted mean of the shear
+    /// scale `a` of the solver's kinematics (1 for mid-branch,
+    /// `Σ A (r_i + r_j) / Σ A l` for YADE), the factor of `α` in the
+    /// closed-form estimates (see [`crate::analytical`]).
+    pub fn mean_shear_scale(&self) -> f64 {
+        let kin = self.options.kinematics;
+        if kin == BondKinematics::MidBranch {
+            return 1.0;
+        }
+        let weighted: f64 = self
+            .geoms
+            .iter()
+            .map(|g| g.area * g.length * g.shear_scale(kin))
+            .sum();
+        weighted / self.geoms.iter().map(|g| g.area * g.length).sum::<f64>()
+    }
+
     fn central(&self) -> Result<&System, StaticError> {
         self.central
             .get_or_init(|| {
@@ -351,44 +423,23 @@ impl StaticSolver {
         let ndof = layout.ndof();
         let mut t = Timings::default();
         let clock = Instant::now();
-        let asm = layout.assemble(&self.geoms, young, shear);
+        let asm = match system.kinematics {
+            BondKinematics::MidBranch => layout.assemble(&self.geoms, young, shear),
+            kin => layout.assemble_general(&self.geoms, young, shear, kin),
+        };
         t.assemble = clock.elapsed().as_secs_f64();
         let rhs: Vec<f64> = asm.k_ue.iter().map(|v| -v).collect();
-        let par = Par::rayon(0);
-        let (x, iterations) = match &system.backend {
-            Backend::Direct(sym) => {
-                let clock = Instant::now();
-                let f = sym.factor(layout, &asm.values, par)?;
-                t.factor = clock.elapsed().as_secs_f64();
-                let clock = Instant::now();
-                let mut x = rhs.clone();
-                sym.solve(
-                    &f,
-                    MatMut::from_column_major_slice_mut(&mut x, ndof, NRHS),
-                    par,
-                );
-                t.solve = clock.elapsed().as_secs_f64();
-                (x, 0)
-            }
-            Backend::Iterative(rows) => {
-                let clock = Instant::now();
-                let mut x = affine_columns(layout, &self.positions);
-                let report = rows.solve(
-                    layout,
-                    &asm.values,
-                    &rhs,
-                    &mut x,
-                    self.options.cg_tolerance,
-                    self.options.cg_max_iterations,
-                )?;
-                t.factor = report.setup;
-                t.solve = clock.elapsed().as_secs_f64() - report.setup;
-                (x, report.iterations)
-            }
+        let (x, iterations) = if asm.general.is_some() {
+            self.solve_general(system, &asm, &rhs, &mut t)?
+        } else {
+            self.solve_symmetric(system, &asm, &rhs, &mut t)?
         };
         let clock = Instant::now();
         let mut kx = vec![0.0; x.len()];
-        layout.multiply(&asm.values, &x, &mut kx);
+        match &asm.general {
+            None => layout.multiply(&asm.values, &x, &mut kx),
+            Some(g) => layout.multiply_general(&asm.values, &g.transposed, &x, &mut kx),
+        }
         let residual = relative_residual(ndof, &asm, &kx);
         t.check = clock.elapsed().as_secs_f64();
         if residual.is_nan() || residual > self.options.residual_tolerance {
@@ -397,25 +448,10 @@ impl StaticSolver {
                 tolerance: self.options.residual_tolerance,
             });
         }
-        // The energy of the computed field x = X e:
-        // V C = K_EE + K_uEᵀ X + Xᵀ K_uE + Xᵀ K_uu X. For the exact X this
-        // is the Schur complement K_EE + K_uEᵀ X; for an approximate X it is
-        // an upper bound whose error is quadratic in the error of X (the
-        // exact X minimizes the energy), and it is consistent with the
-        // bond energies of the field.
-        let mut schur = asm.k_ee;
-        for i in 0..NRHS {
-            let (ue_i, x_i) = (column(&asm.k_ue, ndof, i), column(&x, ndof, i));
-            for j in 0..NRHS {
-                let (ue_j, x_j, kx_j) = (
-                    column(&asm.k_ue, ndof, j),
-                    column(&x, ndof, j),
-                    column(&kx, ndof, j),
-                );
-                schur[(i, j)] += dot(ue_i, x_j) + dot(x_i, ue_j) + dot(x_i, kx_j);
-            }
-        }
-        let c: Matrix6<f64> = 0.5 * (schur + schur.transpose()) / self.volume;
+        let c = match &asm.general {
+            None => energy_schur(ndof, &asm, &x, &kx) / self.volume,
+            Some(g) => force_schur(ndof, &asm.k_ee, &g.k_eu_t, &x) / self.volume,
+        };
         if c.iter().any(|v| !v.is_finite()) {
             return Err(StaticError::Inaccurate {
                 residual: f64::INFINITY,
@@ -438,6 +474,121 @@ impl StaticSolver {
             },
         })
     }
+
+    /// `X` of a symmetric system: Cholesky or conjugate gradients.
+    fn solve_symmetric(
+        &self,
+        system: &System,
+        asm: &Assembled,
+        rhs: &[f64],
+        t: &mut Timings,
+    ) -> Result<(Vec<f64>, usize), StaticError> {
+        let layout = &system.layout;
+        let ndof = layout.ndof();
+        let par = Par::rayon(0);
+        Ok(match &system.backend {
+            Backend::Direct(sym) => {
+                let clock = Instant::now();
+                let f = sym.factor(layout, &asm.values, par)?;
+                t.factor = clock.elapsed().as_secs_f64();
+                let clock = Instant::now();
+                let mut x = rhs.to_vec();
+                sym.solve(
+                    &f,
+                    MatMut::from_column_major_slice_mut(&mut x, ndof, NRHS),
+                    par,
+                );
+                t.solve = clock.elapsed().as_secs_f64();
+                (x, 0)
+            }
+            Backend::Iterative(rows) => {
+                let clock = Instant::now();
+                let mut x = affine_columns(layout, &self.positions);
+                let report = rows.solve(
+                    layout,
+                    &asm.values,
+                    rhs,
+                    &mut x,
+                    self.options.cg_tolerance,
+                    self.options.cg_max_iterations,
+                )?;
+                t.factor = report.setup;
+                t.solve = clock.elapsed().as_secs_f64() - report.setup;
+                (x, report.iterations)
+            }
+        })
+    }
+
+    /// `X` of a non-symmetric system: GMRES preconditioned by the Cholesky
+    /// factor of the energy-consistent companion (direct backend) or by its
+    /// two-level preconditioner (iterative backend).
+    fn solve_general(
+        &self,
+        system: &System,
+        asm: &Assembled,
+        rhs: &[f64],
+        t: &mut Timings,
+    ) -> Result<(Vec<f64>, usize), StaticError> {
+        let layout = &system.layout;
+        let general = asm.general.as_ref().expect("a non-symmetric system");
+        let settings = GmresSettings {
+            tolerance: self.options.cg_tolerance,
+            restart: self.options.gmres_restart,
+            max_iterations: self.options.cg_max_iterations,
+        };
+        let mut x = affine_columns(layout, &self.positions);
+        let clock = Instant::now();
+        let report = match (&system.backend, &system.general_rows) {
+            (Backend::Direct(sym), Some(rows)) => {
+                let f = sym.factor(layout, &general.companion, Par::rayon(0))?;
+                t.factor = clock.elapsed().as_secs_f64();
+                rows.solve_general(layout, asm, rhs, &mut x, Some((sym, &f)), settings)?
+            }
+            (Backend::Iterative(rows), _) => {
+                let report = rows.solve_general(layout, asm, rhs, &mut x, None, settings)?;
+                t.factor = report.setup;
+                report
+            }
+            (Backend::Direct(_), None) => unreachable!("block rows of a general system"),
+        };
+        t.solve = clock.elapsed().as_secs_f64() - t.factor;
+        Ok((x, report.iterations))
+    }
+}
+
+/// `V C` from the energy of the computed field `x = X e`:
+/// `K_EE + K_uEᵀ X + Xᵀ K_uE + Xᵀ K_uu X` (symmetrized), given `kx = K_uu X`.
+/// For the exact `X` this is the Schur complement `K_EE + K_uEᵀ X`; for an
+/// approximate `X` it is an upper bound whose error is quadratic in the
+/// error of `X` (the exact `X` minimizes the energy), and it is consistent
+/// with the bond energies of the field.
+fn energy_schur(ndof: usize, asm: &Assembled, x: &[f64], kx: &[f64]) -> Matrix6<f64> {
+    let mut schur = asm.k_ee;
+    for i in 0..NRHS {
+        let (ue_i, x_i) = (column(&asm.k_ue, ndof, i), column(x, ndof, i));
+        for j in 0..NRHS {
+            let (ue_j, x_j, kx_j) = (
+                column(&asm.k_ue, ndof, j),
+                column(x, ndof, j),
+                column(kx, ndof, j),
+            );
+            schur[(i, j)] += dot(ue_i, x_j) + dot(x_i, ue_j) + dot(x_i, kx_j);
+        }
+    }
+    0.5 * (schur + schur.transpose())
+}
+
+/// `V C = K_EE + K_Eu X` of a non-symmetric system: the virial of the bond
+/// forces of the field `x = X e` (not symmetrized: the bond forces are not
+/// the gradient of an energy, and `C` need not be symmetric).
+fn force_schur(ndof: usize, k_ee: &Matrix6<f64>, k_eu_t: &[f64], x: &[f64]) -> Matrix6<f64> {
+    let mut schur = *k_ee;
+    for i in 0..NRHS {
+        for j in 0..NRHS {
+            schur[(i, j)] += dot(column(k_eu_t, ndof, i), column(x, ndof, j));
+        }
+    }
+    schur
 }
 
 /// Column `i` of a column-major `ndof × 6` array.
@@ -483,7 +634,11 @@ impl System {
         options: &SolverOptions,
     ) -> Result<Self, StaticError> {
         let particles = positions.len();
-        let survivors = find_mechanisms(particles, geoms, dofs);
+        let kinematics = match dofs {
+            Dofs::Rotating => options.kinematics,
+            Dofs::Central => BondKinematics::MidBranch,
+        };
+        let survivors = find_mechanisms(particles, geoms, dofs, kinematics);
         if survivors.removed.len() == particles {
             return Err(StaticError::NoStructure { particles });
         }
@@ -521,11 +676,19 @@ impl System {
         if matches!(backend, Backend::Iterative(_)) {
             info.method = SolverKind::Iterative;
         }
+        let general_rows = match (&backend, kinematics) {
+            (Backend::Direct(_), BondKinematics::Yade) => {
+                Some(BlockRows::new(&layout, positions, h_inv))
+            }
+            _ => None,
+        };
         Ok(Self {
             layout,
             removed: survivors.removed,
             backend,
             info,
+            kinematics,
+            general_rows,
         })
     }
 }
@@ -576,7 +739,8 @@ impl Solution<'_> {
         for nb in &layout.bonds {
             let g = &self.solver.geoms[nb.geom];
             let (i, j) = (g.i as usize, g.j as usize);
-            let du = g.contact_displacement(&u[i], &th[i], &u[j], &th[j], &strain);
+            let kin = self.system.kinematics;
+            let du = g.kinematic_vector(kin, (&u[i], &th[i]), (&u[j], &th[j]), &strain);
             let f = g.material(self.young, self.shear) * du;
             energy += 0.5 * du.dot(&f);
             stress += f * g.branch.transpose();
