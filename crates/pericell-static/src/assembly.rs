@@ -563,3 +563,97 @@ pub(crate) fn affine_columns(layout: &Layout, positions: &[pericell_core::Vec3])
 pub(crate) fn vec6(e: &[f64; 6]) -> Vector6<f64> {
     Vector6::from_column_slice(e)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use pericell_core::Vec3;
+
+    /// Three nodes (node 0, the fixed one, unbonded) and one bond 1 → 2 of
+    /// unequal radii, longer than `r_i + r_j`.
+    fn layout() -> (Layout, Vec<BondGeometry>) {
+        let branch = Vec3::new(0.9, -0.4, 0.5);
+        let g = BondGeometry {
+            i: 1,
+            j: 2,
+            branch,
+            length: branch.norm(),
+            normal: branch.normalize(),
+            image: Vec3::new(0.0, 2.0, -2.0),
+            area: 0.1,
+            radii: [0.3, 0.35],
+        };
+        let survivors = Survivors {
+            alive: vec![true; 3],
+            removed: vec![],
+        };
+        (Layout::new(&[g], &survivors, Dofs::Rotating), vec![g])
+    }
+
+    fn block(k: &Matrix6<f64>, r: usize, c: usize) -> pericell_core::Mat3 {
+        k.fixed_view::<3, 3>(r, c).into_owned()
+    }
+
+    #[test]
+    fn element_gives_the_bond_forces_and_is_not_symmetric_for_yade() {
+        let (layout, geoms) = layout();
+        let (nb, g) = (&layout.bonds[0], &geoms[0]);
+        let (e_b, g_b) = (3.0, 1.1);
+        let s = layout.rot_scale;
+        let (ui, thi) = (Vec3::new(0.1, -0.2, 0.05), Vec3::new(0.3, 0.1, -0.2));
+        let (uj, thj) = (Vec3::new(-0.05, 0.15, 0.2), Vec3::new(-0.1, 0.25, 0.05));
+        let e = [0.01, -0.02, 0.03, 0.015, -0.005, 0.02];
+        for kin in [BondKinematics::MidBranch, BondKinematics::Yade] {
+            let el = layout.element(nb, g, (e_b, g_b), kin);
+            let x = |u: &Vec3, th: &Vec3| {
+                nalgebra::Vector6::new(u.x, u.y, u.z, s * th.x, s * th.y, s * th.z)
+            };
+            let (xi, xj) = (x(&ui, &thi), x(&uj, &thj));
+            let ev = vec6(&e);
+            // Internal forces r = K x: −(force, torque) on each particle.
+            let ri = el.k[0][0] * xi + el.k[0][1] * xj + el.k_ue[0] * ev;
+            let rj = el.k[1][0] * xi + el.k[1][1] * xj + el.k_ue[1] * ev;
+            let delta = g.kinematic_vector(kin, (&ui, &thi), (&uj, &thj), &e);
+            let f = g.forces(kin, e_b, g_b, &delta);
+            let want_i = [-f.force, -f.torques[0] / s];
+            let want_j = [f.force, -f.torques[1] / s];
+            for (r, want) in [(ri, want_i), (rj, want_j)] {
+                let got = [
+                    r.fixed_rows::<3>(0).into_owned(),
+                    r.fixed_rows::<3>(3).into_owned(),
+                ];
+                for (a, b) in got.iter().zip(&want) {
+                    assert!((a - b).norm() < 1e-13, "{kin:?}: {a} vs {b}");
+                }
+            }
+            // The macro-strain row: the bond's share of V σ = G(Hk)ᵀ f.
+            let stress =
+                el.k_eu_t[0].transpose() * xi + el.k_eu_t[1].transpose() * xj + el.k_ee * ev;
+            let want = g.image_strain().transpose() * f.force;
+            assert!((stress - want).norm() < 1e-13, "{kin:?}");
+            // θ_i–u_j coupling against u_j–θ_i: equal for mid-branch, a times
+            // larger for YADE; the companion is symmetric.
+            let a = g.shear_scale(kin);
+            let (k_th_u, k_u_th) = (block(&el.k[0][1], 3, 0), block(&el.k[1][0], 0, 3));
+            assert!((k_th_u - k_u_th.transpose() * a).norm() < 1e-13 * k_th_u.norm());
+            let c = &el.companion;
+            assert!((c[0][1] - c[1][0].transpose()).norm() < 1e-14);
+            if kin == BondKinematics::Yade {
+                assert!(a < 0.9 && (k_th_u - k_u_th.transpose()).norm() > 0.1 * k_th_u.norm());
+            }
+        }
+    }
+
+    #[test]
+    fn general_assembly_of_mid_branch_is_the_symmetric_one() {
+        let (layout, geoms) = layout();
+        let sym = layout.assemble(&geoms, 3.0, 1.1);
+        let gen = layout.assemble_general(&geoms, 3.0, 1.1, BondKinematics::MidBranch);
+        let g = gen.general.as_ref().unwrap();
+        let close = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-14);
+        assert!(close(&sym.values, &gen.values) && close(&sym.values, &g.transposed));
+        assert!(close(&sym.values, &g.companion));
+        assert!(close(&sym.k_ue, &gen.k_ue) && close(&sym.k_ue, &g.k_eu_t));
+        assert!((sym.k_ee - gen.k_ee).norm() < 1e-14);
+    }
+}

@@ -338,6 +338,69 @@ mod tests {
         assert!((du - em * b.branch).norm() < 1e-14);
     }
 
+    /// The fact sheet's single bond (`yade-cpm.md` §1.5): `r = 1`, `l0 =
+    /// 2.8` along x, `E_b = 30 GPa`, `G_b = 6 GPa`, `A = π`.
+    fn fact_sheet_bond() -> BondGeometry {
+        let branch = Vec3::new(2.8, 0.0, 0.0);
+        BondGeometry {
+            i: 0,
+            j: 1,
+            branch,
+            length: 2.8,
+            normal: Vec3::x(),
+            image: Vec3::zeros(),
+            area: std::f64::consts::PI,
+            radii: [1.0, 1.0],
+        }
+    }
+
+    /// `(ε_T, |torque_i| / |F_s|)` of a bond for the given end motions.
+    fn shear_strain_and_lever(
+        kin: BondKinematics,
+        (ui, thi): (Vec3, Vec3),
+        (uj, thj): (Vec3, Vec3),
+    ) -> (Vec3, f64) {
+        let b = fact_sheet_bond();
+        let delta = b.kinematic_vector(kin, (&ui, &thi), (&uj, &thj), &[0.0; 6]);
+        let eps_t = (delta - b.normal * b.normal.dot(&delta)) / b.length;
+        let f = b.forces(kin, 30e9, 6e9, &delta);
+        let fs = f.force - b.normal * b.normal.dot(&f.force);
+        (eps_t, f.torques[0].norm() / fs.norm())
+    }
+
+    #[test]
+    fn single_bond_matches_the_yade_fact_sheet() {
+        let z = Vec3::zeros();
+        let (yade, mid) = (BondKinematics::Yade, BondKinematics::MidBranch);
+        // Case A: body 2 moved 1e-4 across the bond.
+        let a = ((z, z), (Vec3::new(0.0, 1e-4, 0.0), z));
+        let (eps, lever) = shear_strain_and_lever(yade, a.0, a.1);
+        assert!((eps.y - 2.5510e-5).abs() < 5e-10 && eps.z == 0.0, "{eps}");
+        assert!((lever - 1.0).abs() < 1e-12, "{lever}");
+        let (eps, lever) = shear_strain_and_lever(mid, a.0, a.1);
+        assert!((eps.y - 3.5714e-5).abs() < 5e-10, "{eps}");
+        assert!((lever - 1.4).abs() < 1e-12, "{lever}");
+        // Case B: both spun 1e-4 rad about an axis across the bond.
+        let w = Vec3::new(0.0, 0.0, 1e-4);
+        let (eps, _) = shear_strain_and_lever(yade, (z, w), (z, w));
+        assert!((eps.y + 7.1429e-5).abs() < 5e-10, "{eps}");
+        let (eps, _) = shear_strain_and_lever(mid, (z, w), (z, w));
+        assert!((eps.y + 1.0e-4).abs() < 5e-10, "{eps}");
+        // Case C: a rigid rotation of the pair (centres at 0 and l).
+        let w = Vec3::new(0.3e-4, -0.5e-4, 1e-4);
+        let uj = w.cross(&fact_sheet_bond().branch);
+        for kin in [yade, mid] {
+            let (eps, _) = shear_strain_and_lever(kin, (z, w), (uj, w));
+            assert!(eps.norm() < 1e-18, "{kin:?}: {eps}");
+        }
+        // YADE's net moment on the pair: (r_i + r_j − l0) n × F_s = −0.8 |F_s|.
+        let b = fact_sheet_bond();
+        let delta = b.kinematic_vector(yade, (&z, &z), (&Vec3::new(0.0, 1e-4, 0.0), &z), &[0.0; 6]);
+        let f = b.forces(yade, 30e9, 6e9, &delta);
+        let moment = f.torques[0] + f.torques[1] + b.branch.cross(&(-f.force));
+        assert!((moment.z / f.force.y + 0.8).abs() < 1e-12, "{moment}");
+    }
+
     #[test]
     fn energy_splits_normal_and_shear() {
         let b = geom();

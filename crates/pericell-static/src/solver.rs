@@ -43,7 +43,7 @@
 //! so `C = (K_EE − K_Eu K_uu⁻¹ K_uE)/V`, evaluated as `(K_EE + K_Eu X)/V`
 //! and returned as it is (it need not be symmetric; on random packings its
 //! skew part is ~10⁻⁵ of `C11`). `X` comes from right-preconditioned
-//! restarted GMRES ([`crate::gmres`]) preconditioned by the
+//! restarted GMRES (module `gmres`) preconditioned by the
 //! energy-consistent companion `Bᵀ M B`: with the direct backend its
 //! Cholesky factor (≈ 5 iterations), with the iterative one its two-level
 //! preconditioner (about as many iterations as conjugate gradients need on
