@@ -59,6 +59,18 @@
 //! stiffness `Bᵀ M B` (symmetric, positive semi-definite) is the solver's
 //! preconditioner for the YADE system. A rigid motion gives `Δ = 0` for
 //! both kinematics (`a l0 = r_i + r_j`).
+//!
+//! **Equal spheres.** With `r_i = r_j = r` and `N [n]× = a [n]×`,
+//! `N Δ_mid = N δl + a (l0/2) [n]× (θ_i + θ_j) = Δ_YADE` (as `a l0/2 = r`),
+//! so `f = M N Δ_mid` with `M N = (A/l0)(E_b nnᵀ + a G_b (I − nnᵀ))`, and the
+//! torques are `a` times the mid-branch ones of that force (lever
+//! `r = a l0/2`). A YADE bond is therefore a mid-branch bond with shear
+//! modulus `a G_b` whose torque equations are weighted by `a`. When every
+//! bond has the same `a` (all bonds made at touch, `a = 1`, or a lattice
+//! with one bond length) the weights cancel from the equilibrium equations
+//! and YADE's static field and stiffness are exactly mid-branch's with
+//! `G_b → a G_b`; for a spread of bond lengths they are not, and no energy
+//! exists.
 
 use crate::StaticError;
 use nalgebra::SMatrix;

@@ -287,6 +287,23 @@ mod tests {
     }
 
     #[test]
+    fn yade_kinematics_finds_the_same_local_mechanisms() {
+        let (x, y, z) = (Vec3::x(), Vec3::y(), Vec3::z());
+        let yade = BondKinematics::Yade;
+        for (dirs, mechanism) in [
+            (vec![x, y], true),
+            (vec![x, -x, x * 0.9], true),
+            (vec![x, y, -x], false),
+            (vec![x, y, z], false),
+        ] {
+            // Bonds longer than 2r (a = 2r/l < 1), collinear or not.
+            let (n, b) = star(&dirs.iter().map(|d| d * 1.4).collect::<Vec<_>>());
+            let removed = find_mechanisms(n, &b, Dofs::Rotating, yade).removed;
+            assert_eq!(removed.contains(&0), mechanism, "{dirs:?}");
+        }
+    }
+
+    #[test]
     fn detached_clusters_are_removed() {
         let (n, mut b) = star(&[Vec3::x(), Vec3::y(), Vec3::z()]);
         // A separate tetrahedron-like cluster of 4 particles, fully bonded.

@@ -16,6 +16,7 @@ use pericell_core::{
     generate::CompactionParams, generate_packing, lattice, BondNetwork, Packing, PackingSpec,
     PeriodicCell, Vec3,
 };
+use pericell_static::StaticError;
 use pericell_static::{
     affine_stiffness_for, calibrate,
     constants::{nearest_isotropic, relative_difference, stiffness_voigt_to_mandel, to_matrix},
@@ -234,6 +235,38 @@ fn direct_and_iterative_agree_and_are_deterministic() {
     // Central forces (G_b = 0) are the same for both kinematics.
     let m0 = f.mid.stiffness(E_B, 0.0).unwrap().voigt;
     assert!(relative_difference(&f.direct.stiffness(E_B, 0.0).unwrap().voigt, &m0) < 1e-10);
+}
+
+#[test]
+fn an_inaccurate_yade_solve_is_an_error() {
+    let f = fixture();
+    let limited = |options: SolverOptions| {
+        let options = SolverOptions {
+            kinematics: YADE,
+            ..options
+        };
+        StaticSolver::with_options(&f.packing, &f.network, options)
+            .unwrap()
+            .stiffness(E_B, 0.2 * E_B)
+    };
+    let few = limited(SolverOptions {
+        kind: SolverKind::Iterative,
+        cg_max_iterations: 3,
+        ..Default::default()
+    });
+    assert!(
+        matches!(few, Err(StaticError::NotConverged { .. })),
+        "{few:?}"
+    );
+    let strict = limited(SolverOptions {
+        kind: SolverKind::Direct,
+        residual_tolerance: 1e-30,
+        ..Default::default()
+    });
+    assert!(
+        matches!(strict, Err(StaticError::Inaccurate { .. })),
+        "{strict:?}"
+    );
 }
 
 #[test]
