@@ -6,11 +6,16 @@
 //! ```
 //!
 //! Without a packing file, a packing of 300 equal spheres is generated.
+//! Also prints the smallest eigenvalue of the symmetric part of `D − C`
+//! (affine minus static, Mandel form, relative to `D11`), and calibrates the
+//! YADE bond moduli to the mid-branch `E`, `ν` (the moduli a YADE user needs
+//! for the same macroscopic constants).
 
 use pericell_core::{generate::CompactionParams, generate_packing, BondNetwork, PackingSpec};
 use pericell_static::{
-    affine_stiffness_for, constants::nearest_isotropic, BondKinematics, SolverKind, SolverOptions,
-    StaticSolver,
+    affine_stiffness_for, calibrate,
+    constants::{nearest_isotropic, stiffness_voigt_to_mandel, to_matrix},
+    BondKinematics, CalibrationOptions, SolverKind, SolverOptions, StaticSolver, Voigt6,
 };
 use std::time::Instant;
 
@@ -51,6 +56,7 @@ fn main() {
     );
     let e_b = 30e9;
     let mut rows = Vec::new();
+    let mut solvers = Vec::new();
     for kin in [BondKinematics::MidBranch, BondKinematics::Yade] {
         let options = SolverOptions {
             kind,
@@ -89,7 +95,13 @@ fn main() {
             c.timings.solve,
             c.timings.check,
         );
+        println!(
+            "{:>10}: min eig sym(D − C)/D11 = {:.4}",
+            kin.name(),
+            min_eig_difference(&d, &c.voigt)
+        );
         rows.push(iso);
+        solvers.push(solver);
     }
     println!(
         "YADE/mid-branch: E ratio {:.5} ({:+.2} %), ν difference {:+.5}",
@@ -97,4 +109,25 @@ fn main() {
         100.0 * (rows[1].young / rows[0].young - 1.0),
         rows[1].poisson - rows[0].poisson
     );
+    let clock = Instant::now();
+    let options = CalibrationOptions::default();
+    let cal = calibrate(&solvers[1], rows[0].young, rows[0].poisson, &options).expect("inverse");
+    println!(
+        "YADE moduli for the mid-branch E, ν: E_b = {:.5e} ({:+.2} %), G_b/E_b = {:.5} \
+         (mid-branch {alpha}), {} static solves, {:.2} s",
+        cal.young_bond,
+        100.0 * (cal.young_bond / e_b - 1.0),
+        cal.shear_ratio,
+        cal.iterations,
+        clock.elapsed().as_secs_f64()
+    );
+}
+
+/// The smallest eigenvalue of the symmetric part of `D − C` in Mandel form,
+/// relative to `D11`.
+fn min_eig_difference(d: &Voigt6, c: &Voigt6) -> f64 {
+    let diff: Voigt6 = std::array::from_fn(|i| std::array::from_fn(|j| d[i][j] - c[i][j]));
+    let m = to_matrix(&stiffness_voigt_to_mandel(&diff));
+    let eig = (0.5 * (m + m.transpose())).symmetric_eigenvalues();
+    eig.iter().cloned().fold(f64::INFINITY, f64::min) / d[0][0]
 }

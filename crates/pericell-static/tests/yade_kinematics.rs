@@ -226,12 +226,16 @@ fn direct_and_iterative_agree_and_are_deterministic() {
     let d = relative_difference(&a.voigt, &b.voigt);
     assert!(d < 1e-8, "{d:e}");
     // Independent of the thread count.
-    let one = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .unwrap();
-    let c = one.install(|| f.iterative.stiffness(E_B, 0.2 * E_B).unwrap());
-    assert_eq!(c.voigt, b.voigt);
+    for threads in [1, 3] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let c = pool.install(|| f.iterative.stiffness(E_B, 0.2 * E_B).unwrap());
+        assert_eq!(c.voigt, b.voigt, "{threads} threads");
+        let c = pool.install(|| f.direct.stiffness(E_B, 0.2 * E_B).unwrap());
+        assert_eq!(c.voigt, a.voigt, "{threads} threads");
+    }
     // Central forces (G_b = 0) are the same for both kinematics.
     let m0 = f.mid.stiffness(E_B, 0.0).unwrap().voigt;
     assert!(relative_difference(&f.direct.stiffness(E_B, 0.0).unwrap().voigt, &m0) < 1e-10);
