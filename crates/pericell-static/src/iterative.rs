@@ -234,19 +234,18 @@ impl BlockRows {
         let op = |v: &[Node<B>], y: &mut [Node<B>]| matrix.multiply(v, y);
         let b = gather::<B>(rhs);
         let mut xn = gather::<B>(x);
-        let iterations = match factor {
+        let (iterations, setup) = match factor {
             Some((symbolic, f)) => {
                 let setup = clock.elapsed().as_secs_f64();
                 let pre = |r: &[Node<B>], z: &mut [Node<B>]| {
-                    let mut cm = vec![0.0; r.len() * B * NRHS];
-                    scatter::<B>(r, &mut cm);
                     let ndof = r.len() * B;
+                    let mut cm = vec![0.0; ndof * NRHS];
+                    scatter::<B>(r, &mut cm);
                     let rhs = MatMut::from_column_major_slice_mut(&mut cm, ndof, NRHS);
                     symbolic.solve(f, rhs, Par::rayon(0));
                     z.copy_from_slice(&gather::<B>(&cm));
                 };
-                let it = gmres(op, pre, &b, &mut xn, settings)?;
-                (it, setup)
+                (gmres(op, pre, &b, &mut xn, settings)?, setup)
             }
             None => {
                 let companion = BlockMatrix::<B>::new(self, &general.companion, &general.companion);
@@ -257,10 +256,7 @@ impl BlockRows {
             }
         };
         scatter::<B>(&xn, x);
-        Ok(CgReport {
-            iterations: iterations.0,
-            setup: iterations.1,
-        })
+        Ok(CgReport { iterations, setup })
     }
 }
 
