@@ -384,3 +384,32 @@ fn inverse_recovers_the_yade_bond_moduli() {
         mid.shear_bond
     );
 }
+
+/// Two independent methods: the relaxed DEM cell with YADE's kinematics
+/// (`pericell_core::dem::elastic::dynamic_stiffness`, the engine's YADE bond
+/// pass) and the static non-symmetric solve give the same stiffness.
+#[test]
+fn dem_with_yade_kinematics_equals_the_static_solve() {
+    let f = fixture();
+    let g_b = 0.2 * E_B;
+    let mut p = pericell_core::dem::StiffnessParams::default();
+    p.dem.kinematics = YADE;
+    let dem = pericell_core::dem::dynamic_stiffness(&f.packing, &f.network, E_B, g_b, &p).unwrap();
+    let stat = f.iterative.stiffness(E_B, g_b).unwrap().voigt;
+    let (a, b) = (nearest_isotropic(&dem), nearest_isotropic(&stat));
+    assert!(
+        (a.young / b.young - 1.0).abs() < 1e-5,
+        "{} vs {}",
+        a.young,
+        b.young
+    );
+    assert!(
+        (a.poisson - b.poisson).abs() < 1e-5,
+        "{} vs {}",
+        a.poisson,
+        b.poisson
+    );
+    // And mid-branch differs by far more than that.
+    let mid = nearest_isotropic(&f.mid.stiffness(E_B, g_b).unwrap().voigt);
+    assert!(mid.young / b.young - 1.0 > 5e-3);
+}

@@ -9,9 +9,9 @@ use pericell_core::{
 };
 use pericell_io::read_spherepack;
 use pericell_static::{
-    affine_stiffness, calibrate, constants::anisotropy, constants::nearest_isotropic,
-    isotropic_estimate, CalibrationOptions, IsotropicConstants, SolverKind, SolverOptions,
-    StaticSolver, Voigt6,
+    affine_stiffness_for, calibrate, constants::anisotropy, constants::nearest_isotropic,
+    isotropic_estimate_scaled, mean_shear_scale, BondKinematics, CalibrationOptions,
+    IsotropicConstants, SolverKind, SolverOptions, StaticSolver, Voigt6,
 };
 use pericell_studies::params::INTERACTION_RATIO;
 use pericell_studies::studies::elastic::{sweep_figure, write_rows, ElasticRow};
@@ -43,6 +43,24 @@ pub enum Solver {
     Iterative,
 }
 
+/// `--kinematics`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+enum Kinematics {
+    /// Contact point at mid-branch.
+    MidBranch,
+    /// YADE's ScGeom.
+    Yade,
+}
+
+impl Kinematics {
+    fn bond(self) -> BondKinematics {
+        match self {
+            Self::MidBranch => BondKinematics::MidBranch,
+            Self::Yade => BondKinematics::Yade,
+        }
+    }
+}
+
 #[derive(clap::Args, Debug)]
 pub struct ElasticArgs {
     /// Packing file (YADE SpherePack text).
@@ -63,6 +81,10 @@ pub struct ElasticArgs {
     /// Linear solver of the static method.
     #[arg(long, value_enum, default_value_t = Solver::Auto)]
     solver: Solver,
+    /// Bond kinematics: mid-branch (the paper) or yade (YADE's ScGeom:
+    /// what a YADE user's elastic calibration needs).
+    #[arg(long, value_enum, default_value_t = Kinematics::MidBranch)]
+    kinematics: Kinematics,
     /// Target Young's modulus E (Pa): find E_b and G_b (needs --target-nu).
     #[arg(long = "target-E", requires = "target_nu")]
     target_e: Option<f64>,
@@ -126,8 +148,9 @@ struct Row {
     seconds: f64,
 }
 
-fn options(s: Solver) -> SolverOptions {
+fn options(s: Solver, k: Kinematics) -> SolverOptions {
     SolverOptions {
+        kinematics: k.bond(),
         kind: match s {
             Solver::Auto => SolverKind::Auto,
             Solver::Direct => SolverKind::Direct,
@@ -186,9 +209,10 @@ fn rows_at(args: &ElasticArgs, packing: &Packing, ir: f64) -> anyhow::Result<Vec
     let e_b = args.young_bond;
     let net = BondNetwork::build(packing, ir)?;
     let c = net.bond_volume_fraction(packing.cell().volume());
+    let shear_scale = mean_shear_scale(packing, &net, args.kinematics.bond())?;
     let solver = if want(Method::Static) {
         Some(
-            StaticSolver::with_options(packing, &net, options(args.solver))
+            StaticSolver::with_options(packing, &net, options(args.solver, args.kinematics))
                 .with_context(|| format!("static solver at I_r = {ir}"))?,
         )
     } else {
@@ -208,13 +232,13 @@ fn rows_at(args: &ElasticArgs, packing: &Packing, ir: f64) -> anyhow::Result<Vec
             None => 0,
         };
         let affine = if want(Method::Affine) {
-            let a = affine_stiffness(packing, &net, e_b, g_b)?;
+            let a = affine_stiffness_for(packing, &net, e_b, g_b, args.kinematics.bond())?;
             Some(Estimate::of(a, e_b))
         } else {
             None
         };
         let isotropic = if want(Method::Isotropic) {
-            let est = isotropic_estimate(c, e_b, g_b)?;
+            let est = isotropic_estimate_scaled(c, shear_scale, e_b, g_b)?;
             let iso = IsotropicConstants::from_young_poisson(est.young, est.poisson);
             Some(Estimate {
                 stiffness: iso.stiffness(),
@@ -227,7 +251,9 @@ fn rows_at(args: &ElasticArgs, packing: &Packing, ir: f64) -> anyhow::Result<Vec
             None
         };
         let dynamic = if want(Method::Dynamic) {
-            let c = dynamic_stiffness(packing, &net, e_b, g_b, &StiffnessParams::default())
+            let mut p = StiffnessParams::default();
+            p.dem.kinematics = args.kinematics.bond();
+            let c = dynamic_stiffness(packing, &net, e_b, g_b, &p)
                 .with_context(|| format!("dynamic stiffness at I_r = {ir}, α = {alpha}"))?;
             Some(Estimate::of(c, e_b))
         } else {
@@ -345,7 +371,7 @@ fn run_inverse(args: &ElasticArgs, packing: &Packing, e: f64, nu: f64) -> anyhow
     let t = Instant::now();
     let ir = args.interaction_ratio[0];
     let net = BondNetwork::build(packing, ir)?;
-    let solver = StaticSolver::with_options(packing, &net, options(args.solver))?;
+    let solver = StaticSolver::with_options(packing, &net, options(args.solver, args.kinematics))?;
     let cal = calibrate(&solver, e, nu, &CalibrationOptions::default())?;
     let out = InverseOut {
         young_bond: cal.young_bond,

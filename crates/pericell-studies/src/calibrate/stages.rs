@@ -35,11 +35,24 @@ pub(super) struct Elastic {
     pub achieved: (f64, f64),
 }
 
+/// The static solver of `packing` with the model's kinematics.
+fn static_solver(
+    t: &TargetsFile,
+    packing: &Packing,
+    net: &BondNetwork,
+) -> Result<StaticSolver, RunError> {
+    let options = pericell_static::SolverOptions {
+        kinematics: t.model.model.kinematics(),
+        ..Default::default()
+    };
+    Ok(StaticSolver::with_options(packing, net, options)?)
+}
+
 /// E_b and G_b from E and ν by the static inverse; a ν out of the
 /// network's range is a limit, calibrated to the nearest reachable ν.
 pub(super) fn elastic_stage(t: &TargetsFile, packing: &Packing) -> Result<Elastic, RunError> {
     let net = BondNetwork::build(packing, t.model.model.interaction_ratio)?;
-    let solver = StaticSolver::new(packing, &net)?;
+    let solver = static_solver(t, packing, &net)?;
     let (e, nu) = (t.targets.young.value, t.targets.poisson.value);
     let achieved = |young_bond: f64, shear_ratio: f64| -> Result<(f64, f64), RunError> {
         let c = solver.stiffness(young_bond, shear_ratio * young_bond)?;
@@ -97,7 +110,7 @@ pub(super) fn static_constants(
         .iter()
         .map(|pk| {
             let net = BondNetwork::build(pk, t.model.model.interaction_ratio)?;
-            let solver = StaticSolver::new(pk, &net)?;
+            let solver = static_solver(t, pk, &net)?;
             let c = solver.stiffness(p.young_bond, p.shear_bond)?;
             let iso = nearest_isotropic(&c.voigt);
             Ok((iso.young, iso.poisson))

@@ -22,7 +22,7 @@
 
 use crate::experiment::config::{check_model, ConfigError, ExecutorConfig};
 use crate::experiment::overrides::{parse_with, read_source, Override};
-use crate::model::ModelConfig;
+use crate::model::{MicroParameters, ModelConfig};
 use crate::params::{Param, POLYDISPERSITY, RADIUS};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -278,6 +278,24 @@ pub struct TargetsFile {
     pub executor: ExecutorConfig,
 }
 
+/// `model` with stand-ins for the parameters the calibration fits (a
+/// family may have no default for them), so the rest can be checked.
+fn stand_in(model: &ModelConfig) -> ModelConfig {
+    let fitted = MicroParameters {
+        young_bond: 30e9,
+        shear_bond: 6e9,
+        eps0: 1e-4,
+        epsf: 1e-3,
+        cohesion: 5e6,
+        friction_angle: model.law.micro().friction_angle,
+        shear_ratio: 0.2,
+    };
+    ModelConfig {
+        law: model.law.with_micro(&fitted),
+        ..model.clone()
+    }
+}
+
 fn d_tol() -> f64 {
     0.05
 }
@@ -464,7 +482,7 @@ impl TargetsFile {
                 .map(|_| ())
                 .map_err(|r| err(&format!("model.{}", p.key), v.to_string(), &r))
         };
-        check_model(path, &m.model)?;
+        check_model(path, &stand_in(&m.model))?;
         param(&RADIUS, m.radius)?;
         param(&POLYDISPERSITY, m.polydispersity)?;
         if let (Some(_), Some(c)) = (m.particles, m.cell_size) {
