@@ -369,6 +369,64 @@ fn elastic_and_packing_studies_run_from_the_cli() {
     assert_eq!(v["rows"].as_array().unwrap().len(), 2);
 }
 
+/// The calibration in YADE mode on a 300-sphere cell: it converges (f_c of
+/// YADE's CPM bond moves with εf as much as with c0; the stages must cope)
+/// and reports the parameters under YADE's names.
+#[test]
+fn yade_cpm_calibration_converges_and_speaks_yade() {
+    let d = tmp("calibrate-yade");
+    let targets = d.join("targets.toml");
+    std::fs::write(
+        &targets,
+        r#"version = 1
+[targets]
+young = { value = 30e9, tolerance = 0.01 }
+poisson = { value = 0.2, tolerance = 0.01 }
+tensile_strength = { value = 3.2e6, tolerance = 0.03 }
+compressive_strength = { value = 30e6, tolerance = 0.05 }
+fracture_energy = { value = 100, tolerance = 0.1 }
+[model]
+law = "yade-cpm"
+radius = 5e-3
+particles = 300
+seeds = [1]
+frictionAngle = 0.55
+[calibration]
+orientations = [0]
+steps_per_unit_strain = 2e6
+max_evaluations = 30
+envelope_paths = 0
+recheck_orientation = false
+"#,
+    )
+    .unwrap();
+    let out_dir = d.join("out");
+    let out = pericell()
+        .arg("calibrate")
+        .arg(&targets)
+        .arg("--out")
+        .arg(&out_dir)
+        .arg("--json")
+        .output()
+        .unwrap();
+    let v = json(&out);
+    assert_eq!(v["status"], "converged", "{}", v["achieved"]);
+    let model = std::fs::read_to_string(out_dir.join("calibrated.toml")).unwrap();
+    let cfg: toml::Table = model.parse().unwrap();
+    let m = cfg["model"].as_table().unwrap();
+    assert_eq!(m["law"].as_str(), Some("yade-cpm"));
+    for key in [
+        "young",
+        "poisson",
+        "epsCrackOnset",
+        "relDuctility",
+        "sigmaT",
+    ] {
+        assert!(m[key].as_float().is_some_and(|x| x > 0.0), "{key}: {model}");
+    }
+    assert!((m["frictionAngle"].as_float().unwrap() - 0.55).abs() < 1e-9);
+}
+
 #[test]
 fn calibrate_runs_small_targets_and_rejects_bad_ones() {
     let d = tmp("calibrate");

@@ -3,7 +3,8 @@
 //! scaled exactly for f_t after each run, then the tension fit again at the
 //! new c0 (f_t depends on c0 too): block Gauss–Seidel cycles, at most three,
 //! until one compression evaluation has every reachable target within
-//! tolerance.
+//! tolerance. Cycles that do not settle hand over to the joint secant
+//! stage ([`super::secant`]).
 
 use super::evaluate::Calibrator;
 use super::optimize::{broyden, SearchEnd, SearchResult};
@@ -62,7 +63,10 @@ impl Calibrator<'_> {
                     candidates,
                 });
             }
-            if self.used >= budget {
+            // From the second cycle on, a joint secant search (secant.rs)
+            // does better than more cycles once the evaluations span all
+            // three variables.
+            if self.used >= budget || (cycle > 0 && self.secant_ready()) {
                 break;
             }
             if cycle == 0 && want_biaxial {

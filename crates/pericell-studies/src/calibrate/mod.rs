@@ -25,13 +25,20 @@
 //!    for f_t, then the tension fit again at the new c0 (f_t depends on c0);
 //!    up to three such cycles, until one compression evaluation has every
 //!    reachable target within tolerance.
-//! 6. **Joint.** If a target is still out of its tolerance,
+//! 6. **Joint secant.** When the cycles do not settle (f_c also moves with
+//!    εf, as in YADE's CPM model, whose bonds are deleted in tension before
+//!    the cohesion matters), one Broyden search in (ε0, εf, c0) for
+//!    (f_t, softening, f_c) together, from the best evaluation so far, with
+//!    the Jacobian fitted to the nearest evaluations ([`secant`]). The cycles
+//!    hand over to it from their second cycle on, once the evaluations span
+//!    the three variables.
+//! 7. **Joint.** If a target is still out of its tolerance,
 //!    [`optimize::nelder_mead`] on all inelastic variables minimizes
 //!    `M = Σ w (r/tol)²` until every reachable target is within tolerance,
 //!    the simplex stalls, or `max_evaluations` is used up.
-//! 7. **Uncertainty.** The final parameters on every seed: mean and standard
+//! 8. **Uncertainty.** The final parameters on every seed: mean and standard
 //!    deviation of each response.
-//! 8. **Re-check** of the most brittle orientation with the final
+//! 9. **Re-check** of the most brittle orientation with the final
 //!    parameters, and the **failure envelope** of the calibrated material.
 //!
 //! **Evaluations and resume.** An evaluation is a batch of cell runs at one
@@ -61,6 +68,7 @@ mod compression;
 mod evaluate;
 pub mod optimize;
 pub mod report;
+mod secant;
 mod stages;
 pub mod summary;
 pub mod targets;
@@ -346,6 +354,11 @@ pub fn run_calibration(
         cells.push((CellKind::Biaxial, seed0, theta_c));
     }
     let c = cal.compression_cycles(p, &cells, &tension, slope)?;
+    let c = if c.staged_ok || want_biaxial {
+        c
+    } else {
+        cal.joint_secant(c, &cells)?
+    };
     let biaxial = want_biaxial && !cal.infeasible.contains(&Quantity::Biaxial);
     cells.retain(|c| c.0 != CellKind::Biaxial || biaxial);
     if !c.staged_ok {
