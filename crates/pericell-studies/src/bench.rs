@@ -1,23 +1,32 @@
 //! `pericell bench`: throughput and memory of the DEM engine on generated
-//! cells, with the mixed controller attached (uniaxial tension, the
-//! calibration workload) and without it.
+//! cells or given packing files, for any bond law family, with the mixed
+//! controller attached (uniaxial tension, the calibration workload) and
+//! without it.
 
 use crate::error::RunError;
+use crate::experiment::{config::engine_params, EngineConfig};
+use crate::model::{LawFamily, ModelConfig, WithLaw};
 use pericell_core::{
     control::{ControlParams, LoadPath, MixedControl},
     dem::{elastic::affine_stiffness, on_pool, DemParams, Engine},
     generate::CompactionParams,
     generate_packing,
-    law::DamagePlasticLaw,
+    law::BondLaw,
     tensor::{strain_to_voigt, voigt_to_strain},
-    BondNetwork, CoreError, Mat3, PackingSpec, Vec3,
+    BondNetwork, CoreError, Mat3, Packing, PackingSpec, Vec3,
 };
+use pericell_io::read_spherepack;
 use serde::Serialize;
+use std::path::PathBuf;
 use std::time::Instant;
 
 /// Figures of one benchmark case.
 #[derive(Debug, Clone, Serialize)]
 pub struct BenchCase {
+    /// The cell: `generated N = …` or the packing file.
+    pub packing: String,
+    /// The bond law family (`[model] law`).
+    pub law: &'static str,
     /// Spheres.
     pub particles: usize,
     /// Bonds (I_r = 1.5).
@@ -38,7 +47,7 @@ pub struct BenchCase {
     pub peak_memory_bytes: u64,
     /// Peak memory over bonds (includes the packing generator's peak).
     pub bytes_per_bond: f64,
-    /// Time to generate and bond the packing (s).
+    /// Time to generate (or read) and bond the packing (s).
     pub generation_seconds: f64,
 }
 
@@ -54,46 +63,136 @@ pub fn peak_memory_bytes() -> u64 {
         .unwrap_or(0)
 }
 
-/// Run `steps` steps on an `n`-sphere cell with the default bond law, once
+/// Where a benchmark's cell comes from.
+#[derive(Debug, Clone)]
+pub enum BenchPacking {
+    /// A generated cell of this many spheres (radius 1 mm, seed 1).
+    Generated(usize),
+    /// A packing file (YADE's SpherePack text format), e.g. the one a YADE
+    /// comparison runs on.
+    File(PathBuf),
+}
+
+/// The bond model of a benchmark: the law family with its defaults and
+/// YADE's usual concrete values for the keys `yade-cpm` has no default for
+/// (so that `--law yade-cpm` times YADE's CPM bond with YADE's kinematics
+/// and engine conventions, as `pericell run` would).
+pub fn bench_model(law: &str) -> Result<ModelConfig, RunError> {
+    let mut m = serde_json::json!({ "law": law, "interaction_ratio": 1.5 });
+    if law == "yade-cpm" {
+        m["sigmaT"] = 5e6.into();
+        m["epsCrackOnset"] = 1e-4.into();
+        m["relDuctility"] = 10.0.into();
+    }
+    ModelConfig::from_value(m).map_err(|reason| RunError::InvalidRun {
+        reason: format!("bench --law {law}: {reason}"),
+    })
+}
+
+/// Runs `steps` steps on the cell of `source` with `model`'s law, once
 /// with a plain strain rate and once under the mixed controller.
 pub fn bench(
-    n: usize,
+    source: &BenchPacking,
+    model: &ModelConfig,
     steps: usize,
     progress: &mut dyn FnMut(&str),
 ) -> Result<Vec<BenchCase>, RunError> {
-    let spec = PackingSpec {
-        particles: n,
-        radius: 1e-3,
-        polydispersity: 0.0,
-        seed: 1,
-    };
-    progress(&format!("generating N = {n}"));
+    progress(&format!("preparing {}", source.label()));
     let t0 = Instant::now();
-    let (packing, _) = generate_packing(&spec, &CompactionParams::default(), &mut |_| {})?;
-    let first = BondNetwork::build(&packing, 1.5)?;
-    let generation_seconds = t0.elapsed().as_secs_f64();
-    let law = DamagePlasticLaw {
-        young: 30e9,
-        shear: 6e9,
-        eps0: 1e-4,
-        epsf: 1e-3,
-        cohesion: 5e6,
-        friction_angle: 30f64.to_radians(),
+    let packing = source.packing()?;
+    let ir = model.interaction_ratio;
+    let first = BondNetwork::build(&packing, ir)?;
+    let prep = Prepared {
+        packing,
+        first,
+        generation_seconds: t0.elapsed().as_secs_f64(),
+        label: source.label(),
+        steps,
+        params: engine_params(model, &EngineConfig::default()),
+        law_tag: model.law.tag(),
+        interaction_ratio: ir,
     };
+    model.law.with(Timing { prep, progress })
+}
+
+impl BenchPacking {
+    fn label(&self) -> String {
+        match self {
+            Self::Generated(n) => format!("generated N = {n}"),
+            Self::File(f) => f.display().to_string(),
+        }
+    }
+
+    fn packing(&self) -> Result<Packing, RunError> {
+        match self {
+            Self::Generated(n) => {
+                let spec = PackingSpec {
+                    particles: *n,
+                    radius: 1e-3,
+                    polydispersity: 0.0,
+                    seed: 1,
+                };
+                Ok(generate_packing(&spec, &CompactionParams::default(), &mut |_| {})?.0)
+            }
+            Self::File(f) => Ok(read_spherepack(f)?),
+        }
+    }
+}
+
+/// A bonded cell ready to be timed.
+struct Prepared {
+    packing: Packing,
+    first: BondNetwork,
+    generation_seconds: f64,
+    label: String,
+    steps: usize,
+    params: DemParams,
+    law_tag: &'static str,
+    interaction_ratio: f64,
+}
+
+/// The timing, waiting for its law (static dispatch, as in a run).
+struct Timing<'a> {
+    prep: Prepared,
+    progress: &'a mut dyn FnMut(&str),
+}
+
+impl WithLaw for Timing<'_> {
+    type Output = Result<Vec<BenchCase>, RunError>;
+    fn run<F: LawFamily>(self, p: &F::Params) -> Self::Output {
+        let law = F::law(p).map_err(|e| RunError::InvalidRun {
+            reason: format!("model.{}: {}", e.key, e.reason),
+        })?;
+        time_cases(self.prep, law, self.progress)
+    }
+}
+
+/// The two cases (plain strain rate, mixed controller) of `prep`.
+fn time_cases<L: BondLaw + Clone>(
+    prep: Prepared,
+    law: L,
+    progress: &mut dyn FnMut(&str),
+) -> Result<Vec<BenchCase>, RunError> {
+    let Prepared { packing, first, .. } = &prep;
     let threads = rayon::current_num_threads();
     let nbonds = first.bonds.len();
-    let c0 = affine_stiffness(&packing, &first, law.young, law.shear);
+    let (eb, gb) = law.moduli();
+    let c0 = affine_stiffness(packing, first, eb, gb);
+    let steps = prep.steps;
     // The engine consumes the network, so none is held during a run (the
     // peak memory is the engine's); the second case bonds the packing again.
-    let mut first = Some(first);
+    let mut first = Some(prep.first.clone());
     let mut out = Vec::new();
     for controller in [false, true] {
-        progress(&format!("N = {n}, controller {controller}: {steps} steps"));
+        progress(&format!(
+            "{}, controller {controller}: {steps} steps",
+            prep.label
+        ));
         let net = match first.take() {
             Some(net) => net,
-            None => BondNetwork::build(&packing, 1.5)?,
+            None => BondNetwork::build(packing, prep.interaction_ratio)?,
         };
-        let mut eng = Engine::from_network(&packing, net, law, DemParams::default())?;
+        let mut eng = Engine::from_network(packing, net, law.clone(), prep.params)?;
         let rate = 1.0 / 2e6;
         let t = Instant::now();
         if controller {
@@ -117,7 +216,9 @@ pub fn bench(
         let ups = nbonds as f64 * steps as f64 / seconds;
         let peak = peak_memory_bytes();
         out.push(BenchCase {
-            particles: n,
+            packing: prep.label.clone(),
+            law: prep.law_tag,
+            particles: packing.len(),
             bonds: nbonds,
             steps,
             threads,
@@ -127,7 +228,7 @@ pub fn bench(
             bond_updates_per_second_per_core: ups / threads as f64,
             peak_memory_bytes: peak,
             bytes_per_bond: peak as f64 / nbonds as f64,
-            generation_seconds,
+            generation_seconds: prep.generation_seconds,
         });
     }
     Ok(out)

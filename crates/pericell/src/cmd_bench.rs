@@ -1,13 +1,22 @@
 //! `pericell bench`: DEM engine throughput and memory figures.
 
 use crate::progress;
-use pericell_studies::bench::bench;
+use pericell_studies::bench::{bench, bench_model, BenchPacking};
+use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
 pub struct BenchArgs {
-    /// Cell sizes (spheres), comma-separated.
+    /// Cell sizes (spheres) of generated cells, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "10000,100000")]
     particles: Vec<usize>,
+    /// Packing files (YADE's SpherePack text format) to time instead of
+    /// generated cells, comma-separated: the cell a YADE comparison runs on.
+    #[arg(long, value_delimiter = ',')]
+    packing: Vec<PathBuf>,
+    /// Bond law family (`damage-plastic`, or `yade-cpm` for YADE's CPM bond
+    /// with YADE's kinematics, damping and time step).
+    #[arg(long, default_value = "damage-plastic")]
+    law: String,
     /// Steps timed per case.
     #[arg(long, default_value_t = 500)]
     steps: usize,
@@ -18,10 +27,19 @@ pub struct BenchArgs {
 
 pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     anyhow::ensure!(args.steps > 0, "--steps must be positive");
+    let model = bench_model(&args.law)?;
+    let sources: Vec<BenchPacking> = if args.packing.is_empty() {
+        args.particles
+            .iter()
+            .map(|&n| BenchPacking::Generated(n))
+            .collect()
+    } else {
+        args.packing.into_iter().map(BenchPacking::File).collect()
+    };
     let pb = progress::spinner("bench");
     let mut all = Vec::new();
-    for &n in &args.particles {
-        all.extend(bench(n, args.steps, &mut |m| {
+    for source in &sources {
+        all.extend(bench(source, &model, args.steps, &mut |m| {
             pb.set_message(m.to_string())
         })?);
     }
@@ -33,6 +51,8 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         );
         return Ok(());
     }
+    let cells: Vec<String> = all.iter().step_by(2).map(|c| c.packing.clone()).collect();
+    println!("law {}; cells: {}", args.law, cells.join(", "));
     println!(
         "{:>9} {:>9} {:>6} {:>7} {:>10} {:>9} {:>12} {:>12} {:>10} {:>8}",
         "particles",

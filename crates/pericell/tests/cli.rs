@@ -369,6 +369,55 @@ fn elastic_and_packing_studies_run_from_the_cli() {
     assert_eq!(v["rows"].as_array().unwrap().len(), 2);
 }
 
+/// `bench --packing FILE --law …` times the given packing with either law
+/// family (the YADE comparison of benches/yade_speed.sh), and bad input is
+/// a one-line error.
+#[test]
+fn bench_times_a_packing_file_with_either_law() {
+    let packing = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/packing-2000.txt"
+    );
+    for law in ["damage-plastic", "yade-cpm"] {
+        let out = pericell()
+            .args([
+                "bench",
+                "--packing",
+                packing,
+                "--law",
+                law,
+                "--steps",
+                "3",
+                "--json",
+            ])
+            .output()
+            .unwrap();
+        let v = json(&out);
+        let cases = v["cases"].as_array().unwrap();
+        assert_eq!(cases.len(), 2, "plain and with the controller");
+        for c in cases {
+            assert_eq!(c["law"], law);
+            assert_eq!(c["particles"], 2000);
+            assert_eq!(c["bonds"], 14833, "the bundled cell at I_r 1.5");
+            assert!(c["bond_updates_per_second"].as_f64().unwrap() > 0.0);
+            assert!(c["packing"].as_str().unwrap().ends_with("packing-2000.txt"));
+        }
+    }
+    for (args, needle) in [
+        (vec!["--law", "nope"], "damage-plastic, yade-cpm"),
+        (
+            vec!["--packing", "/nonexistent/p.txt"],
+            "/nonexistent/p.txt",
+        ),
+    ] {
+        let out = pericell().arg("bench").args(&args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{err}");
+        assert!(err.starts_with("error: ") && err.contains(needle), "{err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    }
+}
+
 /// The calibration in YADE mode on a 300-sphere cell: it converges (f_c of
 /// YADE's CPM bond moves with εf as much as with c0; the stages must cope)
 /// and reports the parameters under YADE's names.
