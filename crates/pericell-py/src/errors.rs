@@ -4,7 +4,7 @@
 //! `file`, `line` (from [`pericell_studies::error::location_of`]) and the
 //! one-line message the CLI prints after `error: `.
 
-use pericell_studies::error::{kind_of, location_of, Location};
+use pericell_studies::error::{kind_of, location_of, one_line, Location};
 use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
 use pyo3::types::PyType;
@@ -157,34 +157,6 @@ fn class_of<'py>(py: Python<'py>, kind: &str) -> Bound<'py, PyType> {
 /// Converts any of pericell's errors into its Python exception.
 pub fn py_err<E: std::error::Error + 'static>(py: Python<'_>, e: &E) -> PyErr {
     Failure::of(e).to_py(py)
-}
-
-/// The error as one line, as the CLI prints it: each cause appended unless
-/// an earlier part already says it, long words and long messages cut.
-pub fn one_line(e: Cause<'_>) -> String {
-    let mut msg = String::new();
-    for cause in chain(e) {
-        let text = cause.to_string().replace('\n', " ");
-        if !msg.contains(text.trim()) {
-            if !msg.is_empty() {
-                msg.push_str(": ");
-            }
-            msg.push_str(text.trim());
-        }
-    }
-    let words: Vec<String> = msg.split(' ').map(|w| cut(w, 80)).collect();
-    cut(&words.join(" "), 600)
-}
-
-/// `s` shortened to `max` characters around an ellipsis naming the cut.
-fn cut(s: &str, max: usize) -> String {
-    let n = s.chars().count();
-    if n <= max {
-        return s.to_string();
-    }
-    let head: String = s.chars().take(max / 2).collect();
-    let tail: String = s.chars().skip(n - max / 2).collect();
-    format!("{head}…({} characters)…{tail}", n - max)
 }
 
 #[cfg(test)]

@@ -133,6 +133,35 @@ pub struct Location {
 
 type Cause<'a> = &'a (dyn std::error::Error + 'static);
 
+/// The error as one line, as the CLI and the Python exceptions give it:
+/// each cause of the chain appended unless an earlier part already says it,
+/// long words (paths, values) and long messages shortened.
+pub fn one_line(e: Cause<'_>) -> String {
+    let mut msg = String::new();
+    for cause in std::iter::successors(Some(e), |c| c.source()) {
+        let text = cause.to_string().replace('\n', " ");
+        if !msg.contains(text.trim()) {
+            if !msg.is_empty() {
+                msg.push_str(": ");
+            }
+            msg.push_str(text.trim());
+        }
+    }
+    let words: Vec<String> = msg.split(' ').map(|w| shorten(w, 80)).collect();
+    shorten(&words.join(" "), 600)
+}
+
+/// `s` cut to about `max` characters, the middle left out and the cut named.
+pub fn shorten(s: &str, max: usize) -> String {
+    let n = s.chars().count();
+    if n <= max {
+        return s.to_string();
+    }
+    let head: String = s.chars().take(max / 2).collect();
+    let tail: String = s.chars().skip(n - max / 2).collect();
+    format!("{head}…({} characters)…{tail}", n - max)
+}
+
 /// The kind of a failure, for scripts: `config`, `input` (a packing or a
 /// result file), `io`, `locked`, `resources`, `unstable`, `model`, `study`
 /// or `run`; `None` when `e` is none of pericell's errors.

@@ -22,31 +22,9 @@ pub enum Verdict {
     Untrusted,
 }
 
-/// The error as one line: each cause appended unless an earlier part
-/// already says it, long words cut.
+/// The error as one line ([`pericell_studies::error::one_line`]).
 pub fn one_line(e: &anyhow::Error) -> String {
-    let mut msg = String::new();
-    for cause in e.chain() {
-        let text = cause.to_string().replace('\n', " ");
-        if !msg.contains(text.trim()) {
-            if !msg.is_empty() {
-                msg.push_str(": ");
-            }
-            msg.push_str(text.trim());
-        }
-    }
-    let words: Vec<String> = msg.split(' ').map(|w| cut(w, 80)).collect();
-    cut(&words.join(" "), 600)
-}
-
-fn cut(s: &str, max: usize) -> String {
-    let n = s.chars().count();
-    if n <= max {
-        return s.to_string();
-    }
-    let head: String = s.chars().take(max / 2).collect();
-    let tail: String = s.chars().skip(n - max / 2).collect();
-    format!("{head}…({} characters)…{tail}", n - max)
+    pericell_studies::error::one_line(e.as_ref())
 }
 
 /// `{"error": {"message", "kind", …}}`: the kind of failure and, where the

@@ -4,6 +4,7 @@
 //! reported with its key. Units: SI, angles in degrees.
 
 use super::overrides::{parse_with, read_source, Override};
+use crate::error::shorten;
 use crate::model::ModelConfig;
 use crate::params::{Param, PARTICLES, POLYDISPERSITY, RADIUS};
 use pericell_core::dem::{DampingSign, DemParams, TimestepRule};
@@ -646,17 +647,6 @@ pub(crate) fn parse_error(path: &Path, e: &toml::de::Error) -> ConfigError {
         path: path.to_path_buf(),
         message: shorten(&words.join(" "), 400),
     }
-}
-
-/// `s` cut to about `max` characters, the middle left out.
-pub(crate) fn shorten(s: &str, max: usize) -> String {
-    let n = s.chars().count();
-    if n <= max {
-        return s.to_string();
-    }
-    let head: String = s.chars().take(max / 2).collect();
-    let tail: String = s.chars().skip(n - max / 2).collect();
-    format!("{head}…({} characters)…{tail}", n - max)
 }
 
 /// Checks a `[model]` table: the interaction ratio, the law (by the law
