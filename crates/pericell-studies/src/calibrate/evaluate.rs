@@ -114,6 +114,13 @@ impl<'a> Calibrator<'a> {
         }
     }
 
+    /// ln(y/y*) of `q` in `r`, the residual of the secant searches; 10
+    /// (far off) when `r` did not measure it.
+    pub fn log_residual(&self, r: &Responses, q: Quantity) -> f64 {
+        let (v, _, _) = self.target(q).expect("a targeted quantity");
+        Self::response(r, q).map_or(10.0, |y| (y.max(1e-300) / v).ln())
+    }
+
     /// The targets still in the misfit.
     pub fn active(&self) -> Vec<Quantity> {
         [

@@ -101,10 +101,7 @@ impl Calibrator<'_> {
     fn secant_eval(&self, r: &super::Responses) -> Evaluation {
         let residual = QUANTITIES
             .iter()
-            .map(|q| {
-                let (v, _, _) = self.target(*q).expect("active target");
-                Calibrator::response(r, *q).map_or(10.0, |y| (y.max(1e-300) / v).ln())
-            })
+            .map(|q| self.log_residual(r, *q))
             .collect();
         let (misfit, good_enough) = self.misfit(r, &QUANTITIES);
         Evaluation {

@@ -176,13 +176,7 @@ pub(super) fn scaled_eval(
         .filter(|v| *v > 0.0)
         .map_or(0.0, |v| (ft / v).ln());
     let sr = scaled(r, d);
-    let residual = shape
-        .iter()
-        .map(|q| {
-            let (v, _, _) = cal.target(*q).expect("target");
-            Calibrator::response(&sr, *q).map_or(10.0, |y| (y.max(1e-300) / v).ln())
-        })
-        .collect();
+    let residual = shape.iter().map(|q| cal.log_residual(&sr, *q)).collect();
     let (_, good_enough) = cal.misfit(r, qs);
     let (misfit, _) = cal.misfit(&sr, shape);
     (
