@@ -28,10 +28,11 @@
 //! about the old normal: `u ← u − u × a`), where mid-branch uses exact
 //! rotations; both are the same to first order.
 
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 /// The kinematics of a bond (see the module documentation).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum BondKinematics {
     /// Contact point at mid-branch, levers `d/2` (the paper).

@@ -37,6 +37,7 @@ pub mod model;
 pub mod params;
 pub mod report;
 pub mod reproduce;
+pub mod schema;
 pub mod stats;
 pub mod studies;
 pub mod sweep;

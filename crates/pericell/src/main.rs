@@ -6,6 +6,7 @@
 mod cmd_bench;
 mod cmd_calibrate;
 mod cmd_compare;
+mod cmd_docs;
 mod cmd_elastic;
 mod cmd_export;
 mod cmd_inspect;
@@ -13,9 +14,11 @@ mod cmd_member;
 mod cmd_pack;
 mod cmd_reproduce;
 mod cmd_run;
+mod cmd_schema;
 mod cmd_study;
 mod errors;
 mod progress;
+mod reference;
 
 use clap::{Parser, Subcommand};
 use errors::Verdict;
@@ -57,6 +60,11 @@ enum Command {
     Export(cmd_export::ExportCmd),
     /// Compare two runs' series.csv (pericell against YADE, …).
     Compare(cmd_compare::CompareArgs),
+    /// The JSON Schema of a run config or a targets file (for editors that check TOML).
+    Schema(cmd_schema::SchemaArgs),
+    /// Write the book's generated reference pages (`--check`: fail if stale).
+    #[command(hide = true)]
+    Docs(cmd_docs::DocsArgs),
     /// Run members of a prepared sweep folder (what cluster tasks execute).
     #[command(hide = true)]
     Member(cmd_member::MemberCmd),
@@ -103,6 +111,8 @@ fn run(cli: Cli) -> anyhow::Result<Verdict> {
             use pericell_studies::studies::StudyVisitor;
             cmd_study::Runner.visit(a)
         }
+        Command::Schema(a) => cmd_schema::run(a).map(|_| Verdict::Trusted),
+        Command::Docs(a) => cmd_docs::run(a).map(|_| Verdict::Trusted),
         Command::Member(a) => cmd_member::run(a),
         Command::Export(a) => cmd_export::run(a).map(|_| Verdict::Trusted),
         Command::Compare(a) => cmd_compare::run(a).map(|_| Verdict::Trusted),

@@ -1,6 +1,7 @@
 //! Parameters of the DEM engine, with documented defaults.
 
 use crate::{BondKinematics, CoreError};
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 /// Numerical parameters of the quasi-static DEM engine.
@@ -38,7 +39,7 @@ pub struct DemParams {
 }
 
 /// The step the time-step safety factor multiplies.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum TimestepRule {
     /// `2/ω_max` of the actual bond stiffnesses, masses and inertias
@@ -53,7 +54,7 @@ pub enum TimestepRule {
 
 /// The velocity whose sign the Cundall damping force opposes, per
 /// component: `F_d = −λ |F| sgn(v*)`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum DampingSign {
     /// `v* = v_{n−½}`, the velocity of the last half step.

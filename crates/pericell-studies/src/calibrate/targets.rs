@@ -24,6 +24,7 @@ use crate::experiment::config::{check_model, ConfigError, ExecutorConfig};
 use crate::experiment::overrides::{parse_with, read_source, Override};
 use crate::model::{MicroParameters, ModelConfig};
 use crate::params::{Param, POLYDISPERSITY, RADIUS};
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -31,7 +32,7 @@ use std::path::{Path, PathBuf};
 pub const TARGETS_VERSION: u32 = 1;
 
 /// One target value.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Target {
     /// The value (SI units).
@@ -46,7 +47,7 @@ pub struct Target {
 
 /// The softening target "uniaxial tension has fallen to `fraction` of its
 /// peak at the strain `value`".
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SofteningStrain {
     /// Macroscopic strain (along the load) where the stress has fallen to
@@ -75,7 +76,7 @@ impl SofteningStrain {
 }
 
 /// `[targets]`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Targets {
     /// Young's modulus E (Pa).
@@ -134,17 +135,22 @@ impl Default for ModelChoice {
 }
 
 /// The cell keys of `[model]`; everything else is the model's.
-#[derive(Serialize, Deserialize)]
+#[derive(Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct CellChoice {
+    /// Mean particle radius r (m). G_F scales with it.
     #[serde(default = "d_radius")]
     radius: f64,
+    /// Particles per cell N. Default 2000 (unless `cell_size` is given).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     particles: Option<usize>,
+    /// Cell edge C (m), instead of `particles`: N = 0.634 C³ / (4/3 π r³).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     cell_size: Option<f64>,
+    /// Relative half-width of the radius distribution.
     #[serde(default)]
     polydispersity: f64,
+    /// Packing seeds: the first calibrates, all give the scatter.
     #[serde(default = "d_seeds")]
     seeds: Vec<u64>,
 }
@@ -208,6 +214,21 @@ impl ModelChoice {
     }
 }
 
+impl schemars::JsonSchema for ModelChoice {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "ModelChoice".into()
+    }
+    fn json_schema(generator: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        let cell = CellChoice::json_schema(generator);
+        let mut s = crate::model::model_schema(generator, &cell, true);
+        s.insert(
+            "description".into(),
+            "What is chosen, not calibrated: the cell (radius, particles or cell_size, polydispersity, seeds), `law`, `interaction_ratio`, `kinematics` and the law's parameters the calibration does not fit (the fitted ones are refused here).".into(),
+        );
+        s
+    }
+}
+
 impl Serialize for ModelChoice {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         self.to_value().serialize(s)
@@ -221,7 +242,7 @@ impl<'de> Deserialize<'de> for ModelChoice {
 }
 
 /// `[calibration]`: the procedure's settings.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Procedure {
     /// Cell orientations about z (degrees) searched for the most brittle one.
@@ -259,7 +280,7 @@ impl Default for Procedure {
 }
 
 /// The whole targets file.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct TargetsFile {
     /// Layout version; must be 1.

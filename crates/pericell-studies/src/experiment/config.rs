@@ -8,6 +8,7 @@ use crate::error::shorten;
 use crate::model::ModelConfig;
 use crate::params::{Param, PARTICLES, POLYDISPERSITY, RADIUS};
 use pericell_core::dem::{DampingSign, DemParams, TimestepRule};
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
@@ -49,7 +50,7 @@ pub enum ConfigError {
 }
 
 /// The whole run configuration.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RunConfig {
     /// Layout version; must be 1.
@@ -75,7 +76,7 @@ pub struct RunConfig {
 }
 
 /// Where a sweep's members run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, JsonSchema)]
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "kebab-case")]
 pub enum ExecutorKind {
@@ -88,7 +89,7 @@ pub enum ExecutorKind {
 
 /// `[executor]`: where the members of a sweep run, and for Slurm how they
 /// are submitted.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ExecutorConfig {
     /// `local` (default) or `slurm`.
@@ -180,29 +181,29 @@ impl ExecutorConfig {
 }
 
 /// `[packing]`: a file, or a generated packing.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PackingConfig {
     /// YADE SpherePack text file, relative to the config file. If absent, a
     /// packing is generated from `particles`, `seed`, `radius`, `polydispersity`.
     #[serde(default)]
     pub file: Option<PathBuf>,
-    /// Spheres to generate ([`PARTICLES`]).
+    /// Spheres to generate. Default 2000.
     #[serde(default = "d_particles")]
     pub particles: usize,
     /// Seed of the generator. Default 1.
     #[serde(default = "d_seed")]
     pub seed: u64,
-    /// Mean radius (m; [`RADIUS`]).
+    /// Mean radius (m). Default 1e-3.
     #[serde(default = "d_radius")]
     pub radius: f64,
-    /// Relative half-width of the radius distribution ([`POLYDISPERSITY`]).
+    /// Relative half-width p of the radius distribution r (1 ± p). Default 0.
     #[serde(default)]
     pub polydispersity: f64,
 }
 
 /// Loading presets (paper §4.2, §5).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum Preset {
     /// ε_xx grows, the five other stresses are zero.
@@ -240,7 +241,7 @@ impl Preset {
 }
 
 /// What one component of a custom path prescribes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum ComponentKind {
     /// The strain component (Mandel: shear components are √2 ε_ij).
@@ -250,7 +251,7 @@ pub enum ComponentKind {
 }
 
 /// One component of a custom path.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CustomComponent {
     /// Strain or stress prescribed.
@@ -264,7 +265,7 @@ pub struct CustomComponent {
 /// Cartesian basis if absent) and six components. The progress parameter
 /// advances by `1/steps_per_unit_strain` per step and the run ends at
 /// progress `final_strain`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CustomPath {
     /// Basis vectors as rows, in Mandel form (xx, yy, zz, √2yz, √2zx, √2xy).
@@ -275,7 +276,7 @@ pub struct CustomPath {
 }
 
 /// `[loading]`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct LoadingConfig {
     /// Path preset. Default uniaxial-tension.
@@ -310,7 +311,7 @@ pub struct LoadingConfig {
 }
 
 /// `[engine]`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct EngineConfig {
     /// Cundall damping coefficient on fluctuation velocities, in [0, 1).
@@ -334,7 +335,7 @@ pub struct EngineConfig {
 }
 
 /// What a run writes besides `summary.json`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, JsonSchema)]
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "kebab-case")]
 pub enum OutputLevel {
@@ -348,10 +349,11 @@ pub enum OutputLevel {
 }
 
 /// `[output]`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct OutputConfig {
-    /// `summary`, `series` or `full` (default): see [`OutputLevel`].
+    /// `summary`, `series` or `full` (default): what is written besides
+    /// `summary.json`.
     #[serde(default)]
     pub level: OutputLevel,
     /// A CSV row every this many steps. Default 100.

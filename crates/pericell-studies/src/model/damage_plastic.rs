@@ -4,6 +4,7 @@
 
 use super::{LawFamily, MicroParameters, ParamError};
 use pericell_core::{law::DamagePlasticLaw, CoreError};
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 /// The family.
@@ -11,7 +12,7 @@ use serde::{Deserialize, Serialize};
 pub struct DamagePlastic;
 
 /// Its `[model]` keys.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct DamagePlasticParams {
     /// Bond normal modulus E_b (Pa). Default 30e9.

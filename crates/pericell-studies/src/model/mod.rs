@@ -16,7 +16,9 @@ use crate::params::INTERACTION_RATIO;
 use pericell_core::dem::{DampingSign, TimestepRule};
 use pericell_core::law::BondLaw;
 use pericell_core::BondKinematics;
+use schemars::{json_schema, JsonSchema, Schema, SchemaGenerator};
 use serde::{de::DeserializeOwned, Deserialize, Deserializer, Serialize, Serializer};
+use std::borrow::Cow;
 use std::fmt::Debug;
 
 /// The six micro-parameters in the calibration's common terms (and the
@@ -89,7 +91,7 @@ pub trait LawFamily {
     const ALTERNATIVES: &'static [(&'static str, &'static str)] = &[];
     /// Its `[model]` parameters: serde, with a default per key and unknown
     /// keys refused.
-    type Params: Serialize + DeserializeOwned + Clone + PartialEq + Debug + Send + Sync;
+    type Params: Serialize + DeserializeOwned + JsonSchema + Clone + PartialEq + Debug + Send + Sync;
     /// The core law.
     type Law: BondLaw + 'static;
     /// The law of `p`, validated by the law itself.
@@ -120,6 +122,18 @@ macro_rules! law_families {
                 #[doc = concat!("`law = \"", stringify!($variant), "\"`.")]
                 $variant(<$family as LawFamily>::Params),
             )+
+        }
+
+        /// Each family's tag, its calibrated keys and the schema of its
+        /// parameters (for [`model_schema`]).
+        fn family_schemas(
+            generator: &mut SchemaGenerator,
+        ) -> Vec<(&'static str, &'static [&'static str], Schema)> {
+            vec![$((
+                <$family as LawFamily>::TAG,
+                <$family as LawFamily>::CALIBRATED,
+                <<$family as LawFamily>::Params as JsonSchema>::json_schema(generator),
+            )),+]
         }
 
         /// Tags of the registered law families.
@@ -301,6 +315,84 @@ impl<'de> Deserialize<'de> for ModelConfig {
         let v = serde_json::Value::deserialize(d)?;
         Self::from_value(v).map_err(serde::de::Error::custom)
     }
+}
+
+impl JsonSchema for ModelConfig {
+    fn schema_name() -> Cow<'static, str> {
+        "ModelConfig".into()
+    }
+    fn json_schema(generator: &mut SchemaGenerator) -> Schema {
+        model_schema(generator, &json_schema!({}), false)
+    }
+}
+
+/// The schema of a `[model]` table: one alternative per law family (`law`
+/// names it; the first family's may omit it), each with the common keys,
+/// the keys of `extra` (an object schema) and the family's parameters —
+/// without the calibrated ones if `drop_calibrated` (a targets file).
+pub fn model_schema(
+    generator: &mut SchemaGenerator,
+    extra: &Schema,
+    drop_calibrated: bool,
+) -> Schema {
+    let kinematics = generator.subschema_for::<BondKinematics>();
+    let families = family_schemas(generator);
+    let default_tag = LawConfig::default().tag();
+    let alternatives: Vec<serde_json::Value> = families
+        .into_iter()
+        .map(|(tag, calibrated, mut params)| {
+            let mut props = serde_json::Map::new();
+            props.insert(
+                "law".into(),
+                serde_json::json!({
+                    "const": tag,
+                    "description": format!("The bond law: `{tag}`."),
+                }),
+            );
+            props.insert(
+                INTERACTION_RATIO.key.into(),
+                serde_json::json!({
+                    "type": "number",
+                    "minimum": INTERACTION_RATIO.min.map(|b| b.value),
+                    "default": INTERACTION_RATIO.default,
+                    "description": format!("I{}.", &INTERACTION_RATIO.doc[1..]),
+                }),
+            );
+            let mut k = kinematics.clone();
+            k.insert(
+                "description".into(),
+                "`mid-branch` (pericell's) or `yade` (YADE's ScGeom6D); default the law's.".into(),
+            );
+            props.insert(KINEMATICS_KEY.into(), k.to_value());
+            if let Some(serde_json::Value::Object(extra)) = extra.get("properties") {
+                props.extend(extra.clone());
+            }
+            if let Some(serde_json::Value::Object(own)) = params.remove("properties") {
+                props.extend(
+                    own.into_iter().filter(|(key, _)| {
+                        !(drop_calibrated && calibrated.contains(&key.as_str()))
+                    }),
+                );
+            }
+            let mut alt = serde_json::json!({
+                "title": format!("law = \"{tag}\""),
+                "type": "object",
+                "properties": props,
+                "additionalProperties": false,
+            });
+            if tag == default_tag {
+                alt["properties"]["law"]["default"] = tag.into();
+            } else {
+                alt["required"] = serde_json::json!(["law"]);
+            }
+            alt
+        })
+        .collect();
+    json_schema!({
+        "description": "Bonds and their law: `law` picks the family (default `damage-plastic`), `interaction_ratio` and `kinematics` are common, every other key belongs to the law.",
+        "type": "object",
+        "oneOf": alternatives,
+    })
 }
 
 #[cfg(test)]

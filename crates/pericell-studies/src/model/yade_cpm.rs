@@ -28,6 +28,7 @@ use pericell_core::{
     dem::{DampingSign, TimestepRule},
     BondKinematics, CoreError,
 };
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 /// The family.
@@ -35,7 +36,7 @@ use serde::{Deserialize, Serialize};
 pub struct YadeCpm;
 
 /// Its `[model]` keys, named as in YADE.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields, rename_all = "camelCase")]
 pub struct YadeCpmParams {
     /// `young` (Pa). Default 1e9.
