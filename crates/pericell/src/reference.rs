@@ -376,9 +376,25 @@ fn one_line(s: &str) -> String {
     s.split_whitespace().collect::<Vec<_>>().join(" ")
 }
 
-/// Text safe inside a Markdown table cell, rustdoc links made plain.
+/// Text safe inside a Markdown table cell: rustdoc links made plain,
+/// pipes escaped, and `<…>` outside code spans written as entities (else
+/// it reads as an HTML tag).
 fn cell(s: &str) -> String {
-    plain_links(s).replace('|', "\\|")
+    let mut out = String::new();
+    let mut code = false;
+    for c in plain_links(s).chars() {
+        match c {
+            '`' => {
+                code = !code;
+                out.push(c);
+            }
+            '|' => out.push_str("\\|"),
+            '<' if !code => out.push_str("&lt;"),
+            '>' if !code => out.push_str("&gt;"),
+            _ => out.push(c),
+        }
+    }
+    out
 }
 
 /// "[`X`]" (a rustdoc link) as "`X`".
