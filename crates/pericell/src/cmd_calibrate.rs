@@ -11,7 +11,7 @@ use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
 pub struct CalibrateArgs {
-    /// Targets file (TOML; see README "Calibration targets"); `-` reads it
+    /// Targets file (TOML; keys: the book's reference/targets.md, or `pericell schema targets`); `-` reads it
     /// from standard input.
     targets: PathBuf,
     /// Change a key of the targets before they are checked:

@@ -9,7 +9,7 @@ use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
 pub struct RunArgs {
-    /// Config file (TOML; see README "Run configuration"); `-` reads it from
+    /// Config file (TOML; keys: the book's reference/config.md, or `pericell schema config`); `-` reads it from
     /// standard input.
     config: PathBuf,
     /// Change a key of the config before it is checked: `model.eps0=1e-4`

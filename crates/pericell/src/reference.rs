@@ -255,9 +255,7 @@ impl Resolver {
                 .as_array()
                 .is_some_and(|t| t.iter().any(|x| x == "null"));
         let s = self.resolve(v);
-        let base = if s.get("const").is_some() {
-            "string".into()
-        } else if self.enum_values(v).is_some() {
+        let base = if s.get("const").is_some() || self.enum_values(v).is_some() {
             "string".into()
         } else {
             let types: Vec<&str> = match &s["type"] {

@@ -188,6 +188,18 @@ fn check_targets(body: &str, at: &str, dir: &Path) {
     }
 }
 
+/// A block whose first line is `# examples/NAME` quotes that file: the
+/// rest must be the file as it is.
+fn check_quote(body: &str, at: &str) {
+    let Some((first, rest)) = body.split_once('\n') else {
+        return;
+    };
+    if let Some(name) = first.strip_prefix("# examples/") {
+        let file = std::fs::read_to_string(repo().join("examples").join(name)).unwrap();
+        assert_eq!(rest, file, "{at}: the quote of examples/{name} differs from the file");
+    }
+}
+
 #[test]
 fn every_toml_example_of_the_book_runs() {
     let mut seen = 0;
@@ -195,6 +207,7 @@ fn every_toml_example_of_the_book_runs() {
         let text = std::fs::read_to_string(book().join(&page)).unwrap();
         for (info, body, line) in blocks(&text) {
             let at = format!("{}:{line}", page.display());
+            check_quote(&body, &at);
             let dir = tmp(&format!("ex{seen}"));
             match info.as_str() {
                 "toml" => run_config(&body, &at, &dir),
