@@ -196,7 +196,10 @@ fn check_quote(body: &str, at: &str) {
     };
     if let Some(name) = first.strip_prefix("# examples/") {
         let file = std::fs::read_to_string(repo().join("examples").join(name)).unwrap();
-        assert_eq!(rest, file, "{at}: the quote of examples/{name} differs from the file");
+        assert_eq!(
+            rest, file,
+            "{at}: the quote of examples/{name} differs from the file"
+        );
     }
 }
 
