@@ -114,6 +114,13 @@ fn every_page_is_in_the_summary_and_every_link_resolves() {
             "SUMMARY.md: `{target}` is missing"
         );
     }
+    let readme = std::fs::read_to_string(repo().join("README.md")).unwrap();
+    for target in links(&readme) {
+        assert!(
+            repo().join(&target).exists(),
+            "README.md: link `{target}` leads nowhere"
+        );
+    }
 }
 
 /// `b` merged over `a`, table by table.
