@@ -29,6 +29,7 @@ use crate::tensor::{
     stress_voigt_to_mandel, to_matrix,
 };
 use nalgebra::{Matrix6, Vector6};
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 const S2: f64 = std::f64::consts::SQRT_2;
@@ -193,16 +194,26 @@ impl LoadPath {
     }
 }
 
-/// Settings of the controller.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// Settings of the controller (the `[control]` table of a run config).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(default, deny_unknown_fields)]
 pub struct ControlParams {
-    /// Gain on the measured stress error, in (0, 1]. Default 0.3.
+    /// Share of the measured error of a stress-controlled component
+    /// corrected per step, in (0, 1]. Default 0.3.
     pub gain: f64,
-    /// Steps per secant update of the stiffness. Default 25.
+    /// Steps per secant (Broyden) update of the tangent stiffness estimate,
+    /// at least 1. Default 25.
     pub window: usize,
     /// Cap on a stress-controlled strain increment, as a multiple of the
-    /// largest strain-controlled increment of the same step. Default 5.
+    /// largest strain-controlled increment of the same step (> 0). Default 5.
     pub cap_ratio: f64,
+}
+
+impl ControlParams {
+    /// Whether these are the defaults (then not written out).
+    pub fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
 }
 
 impl Default for ControlParams {

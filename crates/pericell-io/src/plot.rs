@@ -60,6 +60,9 @@ pub enum SeriesStyle {
     LineAndPoints,
     /// A dashed line (references, analytical estimates).
     Dashed,
+    /// Hollow markers: bounds rather than values (e.g. the stress reached
+    /// by a path that did not fail).
+    OpenPoints,
 }
 
 /// One named data series.
@@ -556,6 +559,16 @@ fn draw_line_plot<DB: DrawingBackend>(
                 if let Some(name) = label {
                     ann.label(name)
                         .legend(move |(x, y)| Circle::new((x, y), 3, mark));
+                }
+            }
+            SeriesStyle::OpenPoints => {
+                let ring = color.stroke_width(2);
+                let ann = chart
+                    .draw_series(runs.iter().flatten().map(|p| Circle::new(*p, 5, ring)))
+                    .map_err(err)?;
+                if let Some(name) = label {
+                    ann.label(name)
+                        .legend(move |(x, y)| Circle::new((x, y), 5, ring));
                 }
             }
             SeriesStyle::Dashed => {

@@ -6,7 +6,7 @@
 use pericell_io::read_table;
 use pericell_studies::{
     experiment::RunConfig,
-    studies::envelope::{envelope_polygon, EnvelopeOptions, EnvelopeStudy, ParameterSet},
+    studies::envelope::{envelope_arcs, EnvelopeOptions, EnvelopeStudy, ParameterSet},
     studies::size::{SizeGroup, SizeOptions, SizeStudy},
     studies::{run_study, Study},
 };
@@ -123,11 +123,14 @@ fn envelope_is_closed_symmetric_and_written() {
             .unwrap();
         assert!(r > 0.5, "{}: f_bc/f_c = {r}", s.name);
         assert_eq!(s.tension_over_compression, Some(ft / fc));
-        // The polygon is closed and has one vertex per peaked path.
-        let poly = envelope_polygon(s, 1e6);
+        // One vertex per peaked path; closed only when every path peaked.
+        let arcs = envelope_arcs(s, 1e6);
         let peaked = s.paths.iter().filter(|p| p.reached_peak).count();
-        assert_eq!(poly.len(), peaked + 1);
-        assert_eq!(poly.first(), poly.last());
+        let vertices: usize = arcs.iter().map(Vec::len).sum();
+        assert_eq!(vertices, peaked + usize::from(s.complete));
+        if s.complete {
+            assert_eq!(arcs[0].first(), arcs[0].last());
+        }
         // The peak stresses lie along the path directions: the sign of σ_xx
         // and σ_yy follows (cos θ, sin θ), and θ = 180° has σ_xx = −f_c.
         for p in &s.paths {

@@ -216,6 +216,7 @@ impl<'a> Calibrator<'a> {
                 ..LoadingConfig::default()
             },
             engine: EngineConfig::default(),
+            control: Default::default(),
             executor: Default::default(),
             output: OutputConfig {
                 level: OutputLevel::Series,

@@ -8,7 +8,7 @@ use crate::experiment::{
     EngineConfig, LoadingConfig, OutputConfig, PackingConfig, Preset, RunConfig, CONFIG_VERSION,
 };
 use crate::report::{esc, Page};
-use crate::studies::envelope::{envelope_polygon, lower_bounds, EnvelopeReport};
+use crate::studies::envelope::{envelope_line, lower_bounds, EnvelopeReport};
 use crate::sweep::drive_curve;
 use pericell_io::{write_text_atomic, Figure, LinePlot, Panel, Series, SeriesStyle};
 use std::path::{Path, PathBuf};
@@ -38,6 +38,7 @@ pub fn calibrated_config(t: &TargetsFile, s: &CalibrationSummary) -> RunConfig {
             ..LoadingConfig::default()
         },
         engine: EngineConfig::default(),
+        control: Default::default(),
         output: OutputConfig::default(),
         executor: Default::default(),
     }
@@ -114,8 +115,8 @@ fn envelope_figure(
     let Some(set) = env.sets.first() else {
         return Ok(None);
     };
-    let poly = envelope_polygon(set, 1e6);
-    if poly.is_empty() {
+    let line = envelope_line(set, 1e6);
+    if line.is_empty() {
         return Ok(None);
     }
     let mut plot = LinePlot::new(
@@ -123,10 +124,14 @@ fn envelope_figure(
         "σ_xx (MPa)",
         "σ_yy (MPa)",
     )
-    .with_series(Series::new("peaks", poly, SeriesStyle::LineAndPoints));
+    .with_series(Series::new("peaks", line, SeriesStyle::LineAndPoints));
     let lb = lower_bounds(set, 1e6);
     if !lb.is_empty() {
-        plot = plot.with_series(Series::points("no peak (stress reached)", lb));
+        plot = plot.with_series(Series::new(
+            "no peak: no failure up to this stress",
+            lb,
+            SeriesStyle::OpenPoints,
+        ));
     }
     let ft = s.targets["tensile_strength"].value / 1e6;
     let fc = s.targets["compressive_strength"].value / 1e6;

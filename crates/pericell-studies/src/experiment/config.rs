@@ -7,6 +7,7 @@ use super::overrides::{parse_with, read_source, Override};
 use crate::error::shorten;
 use crate::model::ModelConfig;
 use crate::params::{Param, PARTICLES, POLYDISPERSITY, RADIUS};
+use pericell_core::control::ControlParams;
 use pericell_core::dem::{DampingSign, DemParams, TimestepRule};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
@@ -66,6 +67,9 @@ pub struct RunConfig {
     /// Engine settings.
     #[serde(default)]
     pub engine: EngineConfig,
+    /// The mixed stress/strain controller's settings.
+    #[serde(default, skip_serializing_if = "ControlParams::is_default")]
+    pub control: ControlParams,
     /// What to write.
     #[serde(default)]
     pub output: OutputConfig,
@@ -526,6 +530,19 @@ impl Checker<'_> {
         })
     }
 
+    fn control(&self, c: &ControlParams) -> Result<(), ConfigError> {
+        if !(c.gain.is_finite() && c.gain > 0.0 && c.gain <= 1.0) {
+            return Err(self.bad("control.gain", c.gain, "must be in (0, 1]"));
+        }
+        if c.window == 0 {
+            return Err(self.bad("control.window", 0, "must be at least 1"));
+        }
+        if !(c.cap_ratio.is_finite() && c.cap_ratio > 0.0) {
+            return Err(self.bad("control.cap_ratio", c.cap_ratio, "must be positive"));
+        }
+        Ok(())
+    }
+
     fn loading(&self, l: &LoadingConfig) -> Result<(), ConfigError> {
         if !(l.final_strain.is_finite() && l.final_strain > 0.0 && l.final_strain < 0.5) {
             return Err(self.bad(
@@ -742,6 +759,7 @@ impl RunConfig {
         c.packing(&self.packing, self.model.interaction_ratio)?;
         c.loading(&self.loading)?;
         c.engine_params(&self.model, &self.engine)?;
+        c.control(&self.control)?;
         if self.output.every == 0 {
             return Err(c.bad("output.every", 0, "must be at least 1"));
         }

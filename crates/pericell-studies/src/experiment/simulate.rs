@@ -14,7 +14,7 @@ use crate::{
 };
 use pericell_core::{
     cell::rotation,
-    control::{ControlParams, MixedControl},
+    control::MixedControl,
     dem::{elastic::affine_stiffness, Engine, StepReport},
     generate::CompactionParams,
     generate_packing,
@@ -278,7 +278,7 @@ fn simulate<L: BondLaw>(
     let unbonded = unbonded_particles(&engine);
     let path = path_of(cfg);
     let (drive, slope) = drive_of(&path, cfg.loading.preset);
-    let mut ctrl = MixedControl::new(path, &c0, ControlParams::default());
+    let mut ctrl = MixedControl::new(path, &c0, cfg.control.clone());
     let radii = packing.radii().to_vec();
     let l = &cfg.loading;
     let every = cfg.output.every as u64;

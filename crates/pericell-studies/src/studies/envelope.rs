@@ -45,8 +45,10 @@
 //! compression with friction, σ_zz = 0 lets the cell dilate along z, and the
 //! stress keeps rising, so the compressive corner of the envelope is open;
 //! f_bc/f_c is then `None` and `biaxial_over_uniaxial_lower_bound` gives the
-//! ratio reached. The polygon joins the paths that did peak, in angle order,
-//! and closes on the first.
+//! ratio reached. The envelope is drawn only between computed peaks: the
+//! peaks in angle order, broken at every path without one (drawn as an open
+//! marker at the stress it reached, "no failure up to" it), and closed only
+//! when every path peaked.
 //!
 //! Outputs in the study folder, besides the sweep's (`sweep.json`, shared
 //! packings, one folder `<set>-theta-<θ>` per path): `envelope.csv`,
@@ -217,26 +219,50 @@ fn same_angle(a: f64, b: f64) -> bool {
     d < 1e-6 || (360.0 - d) < 1e-6
 }
 
-/// The envelope polygon of `set`: (σ_xx, σ_yy) / `scale` at the peak of each
-/// path that reached it, in increasing angle (wrapped to [0°, 360°)), closed
-/// by repeating the first vertex. Empty when no path peaked.
-pub fn envelope_polygon(set: &EnvelopeSet, scale: f64) -> Vec<(f64, f64)> {
-    let mut pts: Vec<(f64, f64, f64)> = set
+/// The envelope as drawn: (σ_xx, σ_yy) / `scale` at the peak of each path
+/// that reached it, in increasing angle (wrapped to [0°, 360°)), split into
+/// arcs at every path without a peak, so that no line is drawn across a
+/// direction where no failure was computed. When every path peaked it is
+/// one arc closed by repeating its first vertex; empty when none peaked.
+pub fn envelope_arcs(set: &EnvelopeSet, scale: f64) -> Vec<Vec<(f64, f64)>> {
+    let mut paths: Vec<(f64, Option<(f64, f64)>)> = set
         .paths
         .iter()
-        .filter(|p| p.reached_peak)
-        .filter_map(|p| {
-            Some((
-                wrap_degrees(p.angle),
-                p.stress_xx? / scale,
-                p.stress_yy? / scale,
-            ))
+        .map(|p| {
+            let peak = match (p.reached_peak, p.stress_xx, p.stress_yy) {
+                (true, Some(x), Some(y)) => Some((x / scale, y / scale)),
+                _ => None,
+            };
+            (wrap_degrees(p.angle), peak)
         })
         .collect();
-    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let mut out: Vec<(f64, f64)> = pts.iter().map(|p| (p.1, p.2)).collect();
-    if let Some(&first) = out.first() {
-        out.push(first);
+    paths.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let Some(gap) = paths.iter().position(|p| p.1.is_none()) else {
+        let mut closed: Vec<(f64, f64)> = paths.iter().filter_map(|p| p.1).collect();
+        if let Some(&first) = closed.first() {
+            closed.push(first);
+        }
+        return vec![closed];
+    };
+    // Start after a gap, so that an arc through 360° stays in one piece.
+    paths.rotate_left(gap + 1);
+    paths
+        .split(|p| p.1.is_none())
+        .filter(|arc| !arc.is_empty())
+        .map(|arc| arc.iter().filter_map(|p| p.1).collect())
+        .collect()
+}
+
+/// [`envelope_arcs`] as one plotted line: the arcs separated by a NaN
+/// point, which the plots leave as a gap.
+pub fn envelope_line(set: &EnvelopeSet, scale: f64) -> Vec<(f64, f64)> {
+    let arcs = envelope_arcs(set, scale);
+    let mut out = Vec::new();
+    for (i, arc) in arcs.into_iter().enumerate() {
+        if i > 0 {
+            out.push((f64::NAN, f64::NAN));
+        }
+        out.extend(arc);
     }
     out
 }
@@ -557,14 +583,15 @@ fn envelope_plot(
         };
         plot.series.push(Series::new(
             label,
-            envelope_polygon(s, k),
+            envelope_line(s, k),
             SeriesStyle::LineAndPoints,
         ));
         let lb = lower_bounds(s, k);
         if !lb.is_empty() {
-            plot.series.push(Series::points(
-                format!("{}: no peak (stress reached)", s.name),
+            plot.series.push(Series::new(
+                format!("{}: no peak, no failure up to this stress", s.name),
                 lb,
+                SeriesStyle::OpenPoints,
             ));
         }
     }
@@ -613,6 +640,75 @@ mod tests {
         assert!(same_angle(-90.0, 270.0));
         assert_eq!(wrap_degrees(90.0 - 135.0), 315.0);
         assert_eq!(wrap_degrees(360.0), 0.0);
+    }
+
+    fn path(angle: f64, peaked: bool) -> EnvelopePath {
+        let (sn, cs) = angle.to_radians().sin_cos();
+        EnvelopePath {
+            angle,
+            member: format!("theta-{angle}"),
+            stress_xx: Some(cs * 1e6),
+            stress_yy: Some(sn * 1e6),
+            stress_xx_over_fc: None,
+            stress_yy_over_fc: None,
+            reached_peak: peaked,
+            summary: None,
+            excluded_reason: None,
+        }
+    }
+
+    fn set(paths: Vec<EnvelopePath>) -> EnvelopeSet {
+        EnvelopeSet {
+            name: "s".into(),
+            model: ModelConfig::default(),
+            orientation: 0.0,
+            compressive_strength: None,
+            tensile_strength: None,
+            biaxial_compressive_strength: None,
+            biaxial_over_uniaxial: None,
+            biaxial_over_uniaxial_lower_bound: None,
+            tension_over_compression: None,
+            mirror_pairs: vec![],
+            max_mirror_difference: None,
+            complete: paths.iter().all(|p| p.reached_peak),
+            paths,
+        }
+    }
+
+    /// A path without a peak breaks the line: no edge crosses its
+    /// direction, the arc through 360° stays whole, and only a complete
+    /// envelope is closed.
+    #[test]
+    fn the_envelope_is_drawn_only_between_computed_peaks() {
+        let angles = [0.0, 45.0, 90.0, 135.0, 180.0, 225.0, 270.0, 315.0];
+        let all = set(angles.iter().map(|a| path(*a, true)).collect());
+        let arcs = envelope_arcs(&all, 1e6);
+        assert_eq!(arcs.len(), 1);
+        assert_eq!(arcs[0].len(), 9);
+        assert_eq!(arcs[0].first(), arcs[0].last());
+        let open = set(angles.iter().map(|a| path(*a, *a != 225.0)).collect());
+        let arcs = envelope_arcs(&open, 1e6);
+        assert_eq!(arcs.len(), 1, "one arc from 270° through 0° to 180°");
+        assert_eq!(arcs[0].len(), 7);
+        let (first, last) = (arcs[0][0], arcs[0][6]);
+        assert!(
+            (first.0 - 0.0).abs() < 1e-12 && (first.1 + 1.0).abs() < 1e-12,
+            "{first:?}"
+        );
+        assert!(
+            (last.0 + 1.0).abs() < 1e-12 && last.1.abs() < 1e-12,
+            "{last:?}"
+        );
+        let two = set(angles
+            .iter()
+            .map(|a| path(*a, *a != 90.0 && *a != 225.0))
+            .collect());
+        let arcs = envelope_arcs(&two, 1e6);
+        assert_eq!(arcs.iter().map(Vec::len).collect::<Vec<_>>(), vec![2, 4]);
+        let line = envelope_line(&two, 1e6);
+        assert_eq!(line.len(), 7);
+        assert!(line[2].0.is_nan());
+        assert_eq!(lower_bounds(&two, 1e6).len(), 2);
     }
 }
 
