@@ -202,14 +202,42 @@ pub struct ControlParams {
     /// corrected per step, in (0, 1]. Default 0.3.
     pub gain: f64,
     /// Steps per secant (Broyden) update of the tangent stiffness estimate,
-    /// at least 1. Default 25.
+    /// at least 1. Default 5 (short enough to follow the softening tangent
+    /// after the peak).
     pub window: usize,
     /// Cap on a stress-controlled strain increment, as a multiple of the
-    /// largest strain-controlled increment of the same step (> 0). Default 5.
+    /// nominal driving increment (> 0): a bound on the apparent Poisson
+    /// ratio of one step, far above any material's before the peak and
+    /// wide enough for the lateral dilation after it. Default 50.
     pub cap_ratio: f64,
+    /// Rate control of the drive after the peak: when the kinetic energy
+    /// exceeds this fraction of the stored elastic energy the drive slows,
+    /// holds at 1.5 times the fraction and then reverses, so that a
+    /// snapping response (a crack that would run dynamically) is followed
+    /// near equilibrium, snap-back included. 0 switches it off. Default:
+    /// the law family's (0 for both: the snap-back path depends on the
+    /// packing more than the dynamic one; 3e-5 follows the bundled tension
+    /// with 2 % of the post-peak dissipation in damping).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kinetic_limit: Option<f64>,
+    /// The fastest reversal of the drive, as a multiple of its nominal rate
+    /// (≥ 0). Default 10.
+    pub reverse_ratio: f64,
 }
 
 impl ControlParams {
+    /// The factor on the drive's nominal progress increment for kinetic
+    /// energy `kinetic` and stored energy `stored`, with the kinetic limit
+    /// `limit`: 1 below the limit, falling linearly through 0 at 1.5 times
+    /// it to the fastest reversal `−reverse_ratio`.
+    pub fn drive_factor(&self, limit: f64, kinetic: f64, stored: f64) -> f64 {
+        if limit <= 0.0 || stored <= 0.0 {
+            return 1.0;
+        }
+        let r = kinetic / (limit * stored);
+        (1.0 - 2.0 * (r - 1.0)).clamp(-self.reverse_ratio, 1.0)
+    }
+
     /// Whether these are the defaults (then not written out).
     pub fn is_default(&self) -> bool {
         *self == Self::default()
@@ -220,8 +248,10 @@ impl Default for ControlParams {
     fn default() -> Self {
         Self {
             gain: 0.3,
-            window: 25,
-            cap_ratio: 5.0,
+            window: 5,
+            cap_ratio: 50.0,
+            kinetic_limit: None,
+            reverse_ratio: 10.0,
         }
     }
 }
@@ -236,6 +266,22 @@ pub struct MixedControl {
     k0: Matrix6<f64>,
     window_start: Option<(Vector6<f64>, Vector6<f64>)>,
     steps: usize,
+    /// The progress step of the nominal rate (the caller may go slower).
+    #[serde(default)]
+    nominal_step: Option<f64>,
+    /// Per component, the share of the cap its increment may use.
+    #[serde(default = "full_trust")]
+    trust: [f64; 6],
+    /// Per component, the last increment.
+    #[serde(default)]
+    last: [f64; 6],
+}
+
+/// The smallest share of the cap a chattering component keeps.
+const MIN_TRUST: f64 = 1e-3;
+
+fn full_trust() -> [f64; 6] {
+    [1.0; 6]
 }
 
 impl MixedControl {
@@ -251,7 +297,16 @@ impl MixedControl {
             k0: k,
             window_start: None,
             steps: 0,
+            nominal_step: None,
+            trust: full_trust(),
+            last: [0.0; 6],
         }
+    }
+
+    /// The progress step at the nominal rate: the cap of the stress-controlled
+    /// increments refers to it when the caller slows or reverses the drive.
+    pub fn set_nominal_step(&mut self, dt: f64) {
+        self.nominal_step = Some(dt);
     }
 
     /// The path.
@@ -329,19 +384,46 @@ impl MixedControl {
                         .unwrap_or_else(|| nalgebra::DVector::zeros(ns))
                 }
             };
-            let drive = p_idx.iter().map(|&p| da[p].abs()).fold(0.0, f64::max);
+            // The cap scales with the nominal drive, so that a held or
+            // reversed drive does not freeze the stress-controlled components.
+            let nominal = self.nominal_step.unwrap_or(t_next - t).abs();
+            let drive = p_idx
+                .iter()
+                .map(|&p| {
+                    let (now, _) = self.target(p, t);
+                    let (next, _) = self.target(p, t + nominal);
+                    da[p].abs().max((next - now).abs())
+                })
+                .fold(0.0, f64::max);
             let cap = if drive > 0.0 {
                 self.params.cap_ratio * drive
             } else {
                 f64::INFINITY
             };
             for (i, &s) in s_idx.iter().enumerate() {
-                da[s] = sol[i].clamp(-cap, cap);
+                da[s] = self.trust_region(s, sol[i], cap);
             }
         }
         self.steps += 1;
         let de_m = self.path.q().transpose() * da;
         strain_mandel_to_voigt(&de_m)
+    }
+
+    /// The increment of stress-controlled component `s` bounded by its trust
+    /// region: a share of `cap` that halves whenever the increment changes
+    /// sign (the estimate overshoots: the component chatters) and grows
+    /// back by a fifth per step while it keeps its sign.
+    fn trust_region(&mut self, s: usize, step: f64, cap: f64) -> f64 {
+        let share = &mut self.trust[s];
+        if step * self.last[s] < 0.0 {
+            *share = (*share * 0.5).max(MIN_TRUST);
+        } else {
+            *share = (*share * 1.2).min(1.0);
+        }
+        let bound = *share * cap;
+        let step = step.clamp(-bound, bound);
+        self.last[s] = step;
+        step
     }
 
     /// Broyden update of `K` from the secant response over the last window.

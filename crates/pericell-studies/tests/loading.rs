@@ -138,6 +138,70 @@ fn uniaxial_tension_keeps_lateral_stresses_below_one_percent() {
 }
 
 #[test]
+fn uniaxial_compression_keeps_lateral_stresses_below_one_percent_after_the_peak() {
+    // The softening branch dilates laterally much faster than the drive
+    // shortens the cell: the cap (50 × the drive) and the short secant
+    // window follow it (with a cap of 5 and a window of 25 the lateral
+    // stresses stayed at 3.7 % of the peak and the run never fell to 50 %).
+    let toml = format!(
+        "version = 1\n[packing]\nfile = \"{}\"\n[loading]\npreset = \"uniaxial-compression\"\n\
+         final_strain = 4e-3\nstop_fraction = 0.5\n[output]\nvtk = false\nplot = false\n",
+        bundled()
+    );
+    let s = run("compression-post-peak", &toml);
+    assert!(s.strain_at_50_post_peak.is_some(), "reached 50 % post-peak");
+    assert!(
+        s.max_lateral_before_peak < 0.01,
+        "{}",
+        s.max_lateral_before_peak
+    );
+    assert!(
+        s.max_lateral_after_peak < 0.01,
+        "{}",
+        s.max_lateral_after_peak
+    );
+    assert!(s.snap_back.is_none(), "no rate control by default");
+}
+
+#[test]
+fn the_rate_control_follows_the_tension_snap_with_little_damping() {
+    // Without it the crack runs dynamically and the damping takes 18 % of
+    // the post-peak dissipation; reversing the drive while the kinetic
+    // energy is above 3e-5 of the stored energy follows the snap-back near
+    // equilibrium, in under twice the steps.
+    let base = format!(
+        "version = 1\n[packing]\nfile = \"{}\"\n[loading]\nfinal_strain = 1e-3\n\
+         stop_fraction = 0.2\n[output]\nvtk = false\nplot = false\n",
+        bundled()
+    );
+    let free = run("snap-free", &base);
+    let held = run(
+        "snap-held",
+        &format!("{base}[control]\nkinetic_limit = 3e-5\n"),
+    );
+    let (d_free, d_held) = (
+        free.damping_share_after_peak.unwrap(),
+        held.damping_share_after_peak.unwrap(),
+    );
+    assert!(d_free > 0.1, "{d_free}");
+    assert!(d_held < 0.02, "{d_held}");
+    assert!(
+        held.steps <= 2 * free.steps,
+        "{} vs {}",
+        held.steps,
+        free.steps
+    );
+    assert!(held.peak_kinetic_ratio < 0.1 * free.peak_kinetic_ratio);
+    assert_eq!(
+        held.peak_stress, free.peak_stress,
+        "the same run up to the peak"
+    );
+    let sb = held.snap_back.expect("a snap-back recorded");
+    assert!(sb.min_strain < sb.strain && sb.stress > 0.9 * held.peak_stress);
+    assert!(free.snap_back.is_none());
+}
+
+#[test]
 fn default_rate_sits_on_the_converged_curve() {
     // Fig. 8b: peaks at 2·10⁷ (default) and 6·10⁷ steps per unit strain
     // agree within 1 %; 2·10⁶ is visibly faster than quasi-static.

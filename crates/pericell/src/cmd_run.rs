@@ -107,6 +107,14 @@ pub fn run(args: RunArgs) -> anyhow::Result<Verdict> {
             .damping_share_after_peak
             .map_or("—".into(), |d| format!("{:.1} %", 100.0 * d))
     );
+    if let Some(sb) = &summary.snap_back {
+        println!(
+            "snap-back       at {:.4} MPa (strain {:.4e}, back to {:.4e}): followed by reversing the drive",
+            sb.stress / 1e6,
+            sb.strain,
+            sb.min_strain
+        );
+    }
     for w in &summary.warnings {
         println!("warning         {w}");
     }

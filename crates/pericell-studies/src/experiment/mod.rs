@@ -25,4 +25,4 @@ pub use path::{drive_of, path_of};
 pub use simulate::{
     load_packing, run_in_memory, run_observed, run_simulation, BondedCell, RunProgress,
 };
-pub use summary::{read_summary, AtPoint, RunSummary, StopReason};
+pub use summary::{read_summary, AtPoint, QuasiStaticLimits, RunSummary, SnapBack, StopReason};

@@ -6,7 +6,9 @@ use super::{
     config::RunConfig,
     observe::{clear_previous, standard_observers, EngineView, Observer, Recorder},
     path::{drive_of, path_of},
-    summary::{RunStats, RunSummary, StopReason, KINETIC_RATIO_LIMIT, LATERAL_LIMIT},
+    summary::{
+        QuasiStaticLimits, RunStats, RunSummary, StopReason, KINETIC_RATIO_LIMIT, LATERAL_LIMIT,
+    },
 };
 use crate::{
     error::RunError,
@@ -279,6 +281,7 @@ fn simulate<L: BondLaw>(
     let path = path_of(cfg);
     let (drive, slope) = drive_of(&path, cfg.loading.preset);
     let mut ctrl = MixedControl::new(path, &c0, cfg.control.clone());
+    ctrl.set_nominal_step(1.0 / cfg.loading.steps_per_unit_strain);
     let radii = packing.radii().to_vec();
     let l = &cfg.loading;
     let every = cfg.output.every as u64;
@@ -286,10 +289,23 @@ fn simulate<L: BondLaw>(
     let (mut t, mut strain, mut stress) = (0.0, [0.0; 6], [0.0; 6]);
     let mut stats = RunStats::default();
     let mut peak_step = 0u64;
+    let kinetic_limit = cfg
+        .control
+        .kinetic_limit
+        .unwrap_or(cfg.model.law.engine_defaults().kinetic_limit);
+    let (mut energies, mut past_peak) = ((0.0, 0.0), false);
     let (rep, stop) = loop {
-        let de = ctrl.increment(t, t + dt_progress, &strain, &stress);
+        let factor = if past_peak {
+            cfg.control
+                .drive_factor(kinetic_limit, energies.0, energies.1)
+        } else {
+            1.0
+        };
+        let dt = dt_progress * factor;
+        let de = ctrl.increment(t, t + dt, &strain, &stress);
         let rep = engine.step(&voigt_to_strain(&de))?;
-        t += dt_progress;
+        t += dt;
+        energies = (rep.energies.kinetic, rep.energies.stored);
         strain = strain_to_voigt(&rep.strain_after);
         stress = rep.stress_voigt;
         let (a, b) = ctrl.components(&strain, &stress);
@@ -299,6 +315,7 @@ fn simulate<L: BondLaw>(
             .map(|k| (b[k] - ctrl.target(k, t).0).abs())
             .fold(0.0, f64::max);
         let (raised, post_peak) = stats.update(drive_strain, drive_stress, lateral);
+        past_peak = post_peak;
         stats.energies(&rep.energies, raised, post_peak);
         if observers.iter().any(|o| o.every_step()) {
             let row = row_of(&rep, t, &strain, (drive_strain, drive_stress));
@@ -445,6 +462,8 @@ fn summary_of(cfg: &RunConfig, stats: &RunStats, end: &End) -> RunSummary {
         peak_kinetic_ratio: stats.kinetic_stored,
         damping_share_after_peak: stats.damping_share(e),
         quasi_static,
+        quasi_static_limits: QuasiStaticLimits::default(),
+        snap_back: stats.snap_back,
         needed_steps_per_unit_strain: needed,
         unbonded_particles: end.unbonded,
         warnings,

@@ -96,6 +96,15 @@ pub struct RunSummary {
     /// `max_lateral_before_peak` ≤ [`LATERAL_LIMIT`]).
     #[serde(default = "yes")]
     pub quasi_static: bool,
+    /// The limits the verdict used.
+    #[serde(default)]
+    pub quasi_static_limits: QuasiStaticLimits,
+    /// Where the response snapped back: after the peak the driving strain
+    /// had to turn back (the rate control reversed the drive to follow the
+    /// response near equilibrium) — the stress and strain where it first
+    /// turned. `None` when the strain never went back.
+    #[serde(default)]
+    pub snap_back: Option<SnapBack>,
     /// When not quasi-static: the loading rate (steps per unit strain) that
     /// would be, estimated from the measured ratios.
     #[serde(default)]
@@ -115,6 +124,35 @@ pub struct RunSummary {
 
 fn yes() -> bool {
     true
+}
+
+/// The limits of the `quasi_static` verdict.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct QuasiStaticLimits {
+    /// Of `kinetic_ratio_before_peak`.
+    pub kinetic_ratio: f64,
+    /// Of `max_lateral_before_peak`.
+    pub lateral: f64,
+}
+
+impl Default for QuasiStaticLimits {
+    fn default() -> Self {
+        Self {
+            kinetic_ratio: KINETIC_RATIO_LIMIT,
+            lateral: LATERAL_LIMIT,
+        }
+    }
+}
+
+/// Where a response snapped back.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SnapBack {
+    /// Driving stress where the strain first turned back (Pa).
+    pub stress: f64,
+    /// The driving strain there (the largest before the turn).
+    pub strain: f64,
+    /// The smallest driving strain reached after it.
+    pub min_strain: f64,
 }
 
 /// Largest kinetic energy before the peak over the external work up to the
@@ -168,6 +206,10 @@ pub(crate) struct RunStats {
     pub at_peak: Energies,
     /// Whether the run went past the peak.
     pub past_peak: bool,
+    /// Largest driving strain so far and the stress there.
+    pub strain_max: (f64, f64),
+    /// The snap-back, once the strain went back after the peak.
+    pub snap_back: Option<SnapBack>,
 }
 
 impl RunStats {
@@ -181,6 +223,7 @@ impl RunStats {
             self.peak_strain = strain;
         }
         let post_peak = stress < 0.98 * self.peak && self.peak > 0.0;
+        self.track_snap_back(strain, stress, post_peak);
         if !post_peak {
             self.lateral_before = self.lateral_before.max(lateral);
         } else {
@@ -193,6 +236,23 @@ impl RunStats {
             }
         }
         (raised, post_peak)
+    }
+
+    /// A turn of the driving strain after the peak by more than 1 % of the
+    /// peak strain is a snap-back.
+    fn track_snap_back(&mut self, strain: f64, stress: f64, post_peak: bool) {
+        if strain > self.strain_max.0 {
+            self.strain_max = (strain, stress);
+        }
+        if let Some(sb) = &mut self.snap_back {
+            sb.min_strain = sb.min_strain.min(strain);
+        } else if post_peak && strain < self.strain_max.0 - 0.01 * self.peak_strain.abs() {
+            self.snap_back = Some(SnapBack {
+                stress: self.strain_max.1,
+                strain: self.strain_max.0,
+                min_strain: strain,
+            });
+        }
     }
 
     /// Updates the energy ratios with a step's energies.

@@ -63,6 +63,9 @@ pub struct EngineDefaults {
     pub timestep: TimestepRule,
     /// The safety factor.
     pub safety: f64,
+    /// `[control] kinetic_limit`: the drive's rate control after the peak
+    /// (0: none).
+    pub kinetic_limit: f64,
 }
 
 impl EngineDefaults {
@@ -73,6 +76,7 @@ impl EngineDefaults {
         damping_sign: DampingSign::HalfStep,
         timestep: TimestepRule::Stable,
         safety: 0.5,
+        kinetic_limit: 0.0,
     };
 }
 

@@ -121,6 +121,8 @@ impl LawFamily for YadeCpm {
         damping_sign: DampingSign::Predicted,
         timestep: TimestepRule::PWave,
         safety: 0.4,
+        // YADE follows the post-peak dynamically: no rate control.
+        kinetic_limit: 0.0,
     };
     const CALIBRATED: &'static [&'static str] = &[
         "young",
