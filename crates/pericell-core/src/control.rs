@@ -22,7 +22,11 @@
 //! of E or ν — and is updated from measured secant responses over windows of
 //! steps (Broyden's rank-one update), so it follows the material as it
 //! softens. Stress-controlled increments are capped at a multiple of the
-//! driving increment so that a poor estimate cannot jolt the cell.
+//! nominal driving increment, within a per-component trust region that
+//! shrinks when a component's increment changes sign, so that a poor
+//! estimate can neither jolt the cell nor make a component chatter. After
+//! the peak the caller may slow, hold or reverse the drive
+//! ([`ControlParams::drive_factor`]) to follow a snap-back near equilibrium.
 
 use crate::tensor::{
     stiffness_voigt_to_mandel, strain_mandel_to_voigt, strain_voigt_to_mandel,
