@@ -26,7 +26,7 @@
 //! shrinks when a component's increment changes sign, so that a poor
 //! estimate can neither jolt the cell nor make a component chatter. After
 //! the peak the caller may slow, hold or reverse the drive
-//! ([`ControlParams::drive_factor`]) to follow a snap-back near equilibrium.
+//! ([`RateControl`]) to follow a snap-back near equilibrium.
 
 use crate::tensor::{
     stiffness_voigt_to_mandel, strain_mandel_to_voigt, strain_voigt_to_mandel,
@@ -215,13 +215,16 @@ pub struct ControlParams {
     /// wide enough for the lateral dilation after it. Default 50.
     pub cap_ratio: f64,
     /// Rate control of the drive after the peak: when the kinetic energy
-    /// exceeds this fraction of the stored elastic energy the drive slows,
-    /// holds at 1.5 times the fraction and then reverses, so that a
-    /// snapping response (a crack that would run dynamically) is followed
-    /// near equilibrium, snap-back included. 0 switches it off. Default:
-    /// the law family's (0 for both: the snap-back path depends on the
-    /// packing more than the dynamic one; 3e-5 follows the bundled tension
-    /// with 2 % of the post-peak dissipation in damping).
+    /// exceeds this fraction of the elastic energy stored at the peak the
+    /// drive slows, holds at 1.5 times the fraction and then reverses, so
+    /// that a snapping response (a crack that would run dynamically) is
+    /// followed near equilibrium, snap-back included; the post-peak stop
+    /// only counts states with the drive at full speed. 0 switches it off.
+    /// Default: the law family's, 0 for both (`yade-cpm` follows the
+    /// post-peak dynamically as YADE does; with pericell's laws, 1.5e-5
+    /// keeps the bundled tension's damping share at 1.9 %, but the
+    /// snap-back paths it follows make the fracture energy of the bundled
+    /// calibration scatter three times as much between packings).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub kinetic_limit: Option<f64>,
     /// The fastest reversal of the drive, as a multiple of its nominal rate
@@ -229,19 +232,65 @@ pub struct ControlParams {
     pub reverse_ratio: f64,
 }
 
-impl ControlParams {
-    /// The factor on the drive's nominal progress increment for kinetic
-    /// energy `kinetic` and stored energy `stored`, with the kinetic limit
-    /// `limit`: 1 below the limit, falling linearly through 0 at 1.5 times
-    /// it to the fastest reversal `−reverse_ratio`.
-    pub fn drive_factor(&self, limit: f64, kinetic: f64, stored: f64) -> f64 {
-        if limit <= 0.0 || stored <= 0.0 {
-            return 1.0;
+/// How many times the kinetic energy at the peak the rate control allows
+/// after it, whatever `kinetic_limit` says.
+pub const STEADY_KINETIC_FACTOR: f64 = 1.5;
+
+/// The drive's rate control after the peak ([`ControlParams::kinetic_limit`]).
+///
+/// With K the kinetic energy, K_p and U_p the kinetic and stored energy at
+/// the peak and f the last factor, the excess kinetic energy
+/// K_x = K − f² K_p discounts what the drive's own speed keeps moving
+/// (loading at f times the nominal rate keeps about f² K_p; without the
+/// discount a fast reversal would hold itself above the limit and unload
+/// the whole cell). Against the limit L = max(κ U_p, 1.5 K_p) the factor on
+/// the nominal progress is
+///
+/// f = clamp(1 − 2 (K_x/L − 1), −reverse_ratio, 1):
+///
+/// full speed below L, hold at 1.5 L, reversal beyond.
+#[derive(Debug, Clone)]
+pub struct RateControl {
+    kappa: f64,
+    reverse: f64,
+    limit: f64,
+    steady: f64,
+    last: f64,
+}
+
+impl RateControl {
+    /// Rate control with `kappa` (the effective `kinetic_limit`; 0: off).
+    pub fn new(params: &ControlParams, kappa: f64) -> Self {
+        Self {
+            kappa,
+            reverse: params.reverse_ratio,
+            limit: 0.0,
+            steady: 0.0,
+            last: 1.0,
         }
-        let r = kinetic / (limit * stored);
-        (1.0 - 2.0 * (r - 1.0)).clamp(-self.reverse_ratio, 1.0)
     }
 
+    /// Records the energies at a new peak of the driving stress.
+    pub fn at_peak(&mut self, stored: f64, kinetic: f64) {
+        self.limit = (self.kappa * stored).max(STEADY_KINETIC_FACTOR * kinetic);
+        self.steady = kinetic;
+        self.last = 1.0;
+    }
+
+    /// The factor on the drive's nominal progress for the next step, from
+    /// the kinetic energy now; 1 when off or before a peak.
+    pub fn factor(&mut self, kinetic: f64) -> f64 {
+        if !(self.kappa > 0.0 && self.limit > 0.0) {
+            return 1.0;
+        }
+        let excess = (kinetic - self.last * self.last * self.steady).max(0.0);
+        let f = (1.0 - 2.0 * (excess / self.limit - 1.0)).clamp(-self.reverse, 1.0);
+        self.last = f;
+        f
+    }
+}
+
+impl ControlParams {
     /// Whether these are the defaults (then not written out).
     pub fn is_default(&self) -> bool {
         *self == Self::default()

@@ -10,7 +10,7 @@ use crate::values::{floats, py_of, py_of_json_file};
 use pericell_studies::calibrate::{run_calibration, CalibrateOptions};
 use pericell_studies::studies::{
     elastic::{ElasticStudy, ElasticStudyOptions},
-    envelope::{envelope_angles, set_name, EnvelopeOptions, EnvelopeStudy, ParameterSet},
+    envelope::{envelope_path_angles, set_name, EnvelopeOptions, EnvelopeStudy, ParameterSet},
     orientation::{OrientationOptions, OrientationStudy},
     packing::{PackingStudy, PackingStudyOptions},
     rate::RateStudy,
@@ -56,10 +56,12 @@ fn floats_or(obj: Option<&Bound<'_, PyAny>>, what: &str, default: Vec<f64>) -> P
 
 /// The orientation study (`pericell study orientation`): the path of
 /// `config` with the cell rotated by each angle; the most brittle is chosen.
+/// With `seeds`, every angle runs on each seed's packing and the choice is
+/// tested against their scatter.
 #[pyfunction]
 #[pyo3(
-    signature = (config, out, angles=None, *, axis=(0.0, 0.0, 1.0), drop=None, overrides=None, threads=None),
-    text_signature = "(config, out, angles=None, *, axis=(0.0, 0.0, 1.0), drop=None, overrides=None, threads=None)"
+    signature = (config, out, angles=None, *, axis=(0.0, 0.0, 1.0), drop=None, seeds=None, overrides=None, threads=None),
+    text_signature = "(config, out, angles=None, *, axis=(0.0, 0.0, 1.0), drop=None, seeds=None, overrides=None, threads=None)"
 )]
 #[allow(clippy::too_many_arguments)]
 pub fn study_orientation<'py>(
@@ -69,6 +71,7 @@ pub fn study_orientation<'py>(
     angles: Option<&Bound<'py, PyAny>>,
     axis: (f64, f64, f64),
     drop: Option<f64>,
+    seeds: Option<Vec<u64>>,
     overrides: Option<&Bound<'py, PyAny>>,
     threads: Option<usize>,
 ) -> PyResult<Bound<'py, PyAny>> {
@@ -78,6 +81,7 @@ pub fn study_orientation<'py>(
         angles: floats_or(angles, "angles", defaults.angles.clone())?,
         axis: [axis.0, axis.1, axis.2],
         drop,
+        seeds: seeds.unwrap_or_default(),
         ..defaults
     };
     run(py, OrientationStudy::new(base, options), &out, threads)
@@ -158,15 +162,19 @@ fn parameter_sets(
 }
 
 /// The plane-stress failure envelope (`pericell study envelope`): `paths`
-/// proportional biaxial paths per parameter set (one config or a list).
+/// equally spaced proportional biaxial paths and `tc_paths` more per
+/// tension–compression quadrant (placed for f_t/f_c = `strength_ratio`), per
+/// parameter set (one config or a list).
 #[pyfunction]
-#[pyo3(signature = (configs, out, paths=16, *, names=None, stop_fraction=0.9, min_final_strain=1e-2, overrides=None, threads=None))]
+#[pyo3(signature = (configs, out, paths=16, *, tc_paths=3, strength_ratio=0.1, names=None, stop_fraction=0.9, min_final_strain=1e-2, overrides=None, threads=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn study_envelope<'py>(
     py: Python<'py>,
     configs: &Bound<'py, PyAny>,
     out: PathBuf,
     paths: usize,
+    tc_paths: usize,
+    strength_ratio: f64,
     names: Option<Vec<String>>,
     stop_fraction: f64,
     min_final_strain: f64,
@@ -174,7 +182,7 @@ pub fn study_envelope<'py>(
     threads: Option<usize>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let sets = parameter_sets(configs, names, overrides).map_err(|e| e.to_py(py))?;
-    let study = envelope_angles(paths).and_then(|angles| {
+    let study = envelope_path_angles(paths, tc_paths, strength_ratio).and_then(|angles| {
         let options = EnvelopeOptions {
             angles,
             stop_fraction,

@@ -19,7 +19,9 @@ use crate::error::{invalid, RunError};
 use crate::experiment::{load_packing, Preset, RunConfig};
 use crate::report::{esc, flatten, Page};
 use crate::studies::elastic::{ElasticReport, ElasticStudy, ElasticStudyOptions};
-use crate::studies::envelope::{envelope_angles, EnvelopeOptions, EnvelopeStudy, ParameterSet};
+use crate::studies::envelope::{
+    envelope_path_angles, EnvelopeOptions, EnvelopeStudy, ParameterSet, STRENGTH_RATIO,
+};
 use crate::studies::orientation::{OrientationOptions, OrientationReport, OrientationStudy};
 use crate::studies::packing::{PackingStudy, PackingStudyOptions};
 use crate::studies::rate::RateStudy;
@@ -67,8 +69,10 @@ pub struct ReproOptions {
     pub shear_angles: Vec<f64>,
     /// Particle counts of the size study (Fig. 9a).
     pub size_particles: Vec<usize>,
-    /// Stress paths of the envelope (Fig. 10).
+    /// Equally spaced stress paths of the envelope (Fig. 10).
     pub envelope_paths: usize,
+    /// More envelope paths per tension–compression quadrant.
+    pub envelope_tc_paths: usize,
     /// Cohesion factors of the envelope's parameter sets (1 = the base).
     pub envelope_cohesion_factors: Vec<f64>,
     /// Minimum final strain of each envelope path.
@@ -98,6 +102,7 @@ impl ReproOptions {
             shear_angles: range(0.0, 15.0, 90.0),
             size_particles: vec![500, 1000, 2000, 4000],
             envelope_paths: 16,
+            envelope_tc_paths: 3,
             envelope_cohesion_factors: vec![1.0, 0.5],
             envelope_min_final_strain: 1e-2,
         }
@@ -120,6 +125,7 @@ impl ReproOptions {
             shear_angles: vec![0.0, 45.0],
             size_particles: vec![300, 600],
             envelope_paths: 8,
+            envelope_tc_paths: 1,
             envelope_cohesion_factors: vec![1.0],
             envelope_min_final_strain: 1e-2,
         }
@@ -143,6 +149,7 @@ impl ReproOptions {
             shear_angles: vec![0.0, 45.0],
             size_particles: vec![200],
             envelope_paths: 4,
+            envelope_tc_paths: 0,
             envelope_cohesion_factors: vec![1.0, 0.5],
             envelope_min_final_strain: 1e-2,
         }
@@ -167,6 +174,15 @@ pub struct RatePeak {
     pub peak_stress: f64,
     /// Largest |lateral stress| before the peak (Pa).
     pub max_lateral_before_peak: f64,
+    /// Energy dissipated by damage and slip per unit volume (J/m³).
+    #[serde(default)]
+    pub dissipated_energy_density: f64,
+    /// Share of the post-peak dissipation taken by the damping.
+    #[serde(default)]
+    pub damping_share_after_peak: Option<f64>,
+    /// Dissipated energy over the slowest rate's, minus 1.
+    #[serde(default)]
+    pub dissipated_vs_slowest: Option<f64>,
 }
 
 /// Envelope numbers of one parameter set.
@@ -484,6 +500,9 @@ impl Reproduction<'_> {
                     steps_per_unit_strain: r.steps_per_unit_strain,
                     peak_stress: s.peak_stress,
                     max_lateral_before_peak: s.max_lateral_before_peak,
+                    dissipated_energy_density: s.dissipated_energy_density,
+                    damping_share_after_peak: s.damping_share_after_peak,
+                    dissipated_vs_slowest: r.dissipated_vs_slowest,
                 })
             })
             .collect();
@@ -667,7 +686,7 @@ impl Reproduction<'_> {
             })
             .collect();
         let options = EnvelopeOptions {
-            angles: envelope_angles(o.envelope_paths)?,
+            angles: envelope_path_angles(o.envelope_paths, o.envelope_tc_paths, STRENGTH_RATIO)?,
             min_final_strain: o.envelope_min_final_strain,
             ..Default::default()
         };
@@ -785,9 +804,15 @@ pub fn key_rows(rep: &ReproReport) -> Vec<(String, String)> {
                 r.steps_per_unit_strain
             ),
             format!(
-                "{} (max |lateral| before peak {})",
+                "{} (max |lateral| before peak {}); dissipated {:.4e} J/m³ ({} vs the \
+                 slowest), damping share after the peak {}",
                 mpa(Some(r.peak_stress)),
-                mpa(Some(r.max_lateral_before_peak))
+                mpa(Some(r.max_lateral_before_peak)),
+                r.dissipated_energy_density,
+                r.dissipated_vs_slowest
+                    .map_or("—".into(), |d| format!("{:+.1} %", 100.0 * d)),
+                r.damping_share_after_peak
+                    .map_or("—".into(), |d| format!("{:.1} %", 100.0 * d)),
             ),
         ));
     }

@@ -166,9 +166,10 @@ fn uniaxial_compression_keeps_lateral_stresses_below_one_percent_after_the_peak(
 #[test]
 fn the_rate_control_follows_the_tension_snap_with_little_damping() {
     // Without it the crack runs dynamically and the damping takes 18 % of
-    // the post-peak dissipation; reversing the drive while the kinetic
-    // energy is above 3e-5 of the stored energy follows the snap-back near
-    // equilibrium, in under twice the steps.
+    // the post-peak dissipation; the rate control (reversing the drive
+    // while the kinetic energy is above 1.5e-5 of the energy stored at the
+    // peak) follows the snap-back near equilibrium, in under twice the
+    // steps.
     let base = format!(
         "version = 1\n[packing]\nfile = \"{}\"\n[loading]\nfinal_strain = 1e-3\n\
          stop_fraction = 0.2\n[output]\nvtk = false\nplot = false\n",
@@ -177,7 +178,7 @@ fn the_rate_control_follows_the_tension_snap_with_little_damping() {
     let free = run("snap-free", &base);
     let held = run(
         "snap-held",
-        &format!("{base}[control]\nkinetic_limit = 3e-5\n"),
+        &format!("{base}[control]\nkinetic_limit = 1.5e-5\n"),
     );
     let (d_free, d_held) = (
         free.damping_share_after_peak.unwrap(),
@@ -199,6 +200,38 @@ fn the_rate_control_follows_the_tension_snap_with_little_damping() {
     let sb = held.snap_back.expect("a snap-back recorded");
     assert!(sb.min_strain < sb.strain && sb.stress > 0.9 * held.peak_stress);
     assert!(free.snap_back.is_none());
+}
+
+#[test]
+fn with_rate_control_the_softening_energies_converge_with_the_rate() {
+    // The bundled tension with the rate control at 2·10⁷ and 10⁸ steps per
+    // unit strain: peak within 1 %, dissipated energy and strain at 20 %
+    // post-peak within 3 % (without it the dissipated energy differs by 4 %).
+    let run_at = |rate: &str| {
+        run(
+            &format!("rc-rate{rate}"),
+            &format!(
+                "version = 1\n[packing]\nfile = \"{}\"\n[loading]\nfinal_strain = 1e-3\n\
+                 stop_fraction = 0.2\nsteps_per_unit_strain = {rate}\n[control]\n\
+                 kinetic_limit = 1.5e-5\n[output]\nvtk = false\nplot = false\n",
+                bundled()
+            ),
+        )
+    };
+    let (fast, slow) = (run_at("2e7"), run_at("1e8"));
+    let rel = |a: f64, b: f64| (a / b - 1.0).abs();
+    assert!(rel(fast.peak_stress, slow.peak_stress) < 0.01);
+    let (df, ds) = (
+        fast.dissipated_energy_density,
+        slow.dissipated_energy_density,
+    );
+    assert!(rel(df, ds) < 0.03, "{df} vs {ds}");
+    let (ef, es) = (
+        fast.strain_at_20_post_peak.unwrap(),
+        slow.strain_at_20_post_peak.unwrap(),
+    );
+    assert!(rel(ef, es) < 0.03, "{ef} vs {es}");
+    assert!(slow.damping_share_after_peak.unwrap() < 0.02);
 }
 
 #[test]

@@ -53,6 +53,49 @@ fn json(path: &Path) -> serde_json::Value {
 }
 
 #[test]
+fn orientation_study_on_several_packings_tests_its_choice() {
+    let dir = tmp("orientation-seeds");
+    let opts = OrientationOptions {
+        angles: vec![0.0, 45.0],
+        seeds: vec![7, 8],
+        crack_views: vec![],
+        ..OrientationOptions::default()
+    };
+    let report = orientation(tiny_tension(), opts, &dir, &mut Vec::new());
+    assert_eq!(report.results.len(), 4);
+    assert_eq!(report.seeds, vec![7, 8]);
+    assert_eq!(report.angles.len(), 2);
+    assert_eq!(report.t_quantile, Some(12.706));
+    assert_eq!(report.chosen_per_packing.len(), 2);
+    for f in ["seed-7-theta-0", "seed-8-theta-45"] {
+        assert!(dir.join(f).join("summary.json").is_file(), "missing {f}");
+    }
+    let m: SweepManifest = serde_json::from_value(json(&dir.join("sweep.json"))).unwrap();
+    assert_eq!(m.packings.len(), 2, "one packing per seed");
+    // The per-angle means are the means of the runs.
+    for a in report.angles.iter().filter(|a| a.included) {
+        let runs: Vec<f64> = report
+            .results
+            .iter()
+            .filter(|r| r.angle == a.angle)
+            .map(|r| r.summary.as_ref().unwrap().dissipated_energy_density)
+            .collect();
+        let mean = runs.iter().sum::<f64>() / runs.len() as f64;
+        assert!((a.dissipated_mean.unwrap() / mean - 1.0).abs() < 1e-12);
+    }
+    // With two packings there is a verdict whenever there is a choice.
+    assert_eq!(report.significant.is_some(), report.chosen.is_some());
+    // A file packing cannot be reseeded.
+    let mut filed = tiny_tension();
+    filed.packing.file = Some("packing.txt".into());
+    let opts = OrientationOptions {
+        seeds: vec![1, 2],
+        ..OrientationOptions::default()
+    };
+    assert!(OrientationStudy::new(filed, opts).is_err());
+}
+
+#[test]
 fn orientation_study_writes_its_outputs_and_picks_an_included_angle() {
     let dir = tmp("orientation");
     let opts = OrientationOptions {
@@ -69,6 +112,7 @@ fn orientation_study_writes_its_outputs_and_picks_an_included_angle() {
     assert_eq!(report.drop, 0.2);
     for f in [
         "orientation.csv",
+        "orientation-angles.csv",
         "orientation.json",
         "curves.png",
         "curves.svg",
@@ -89,8 +133,9 @@ fn orientation_study_writes_its_outputs_and_picks_an_included_angle() {
     let lines: Vec<&str> = csv.lines().collect();
     assert_eq!(
         lines[0],
-        "angle_deg,peak_stress_Pa,peak_strain,strain_at_50_post_peak,strain_at_20_post_peak,\
-         dissipated_energy_density_J_per_m3,energy_balance_error,steps,stop,included"
+        "angle_deg,seed,peak_stress_Pa,peak_strain,strain_at_50_post_peak,\
+         strain_at_20_post_peak,dissipated_energy_density_J_per_m3,energy_balance_error,steps,\
+         stop,included"
     );
     assert_eq!(lines.len(), 3);
     assert!(lines[1].starts_with("0,") && lines[2].starts_with("45,"));

@@ -12,7 +12,7 @@ use super::{
 };
 use crate::error::{invalid, RunError};
 use crate::studies::envelope::{
-    envelope_angles, EnvelopeOptions, EnvelopeReport, EnvelopeStudy, ParameterSet,
+    envelope_path_angles, EnvelopeOptions, EnvelopeReport, EnvelopeStudy, ParameterSet,
 };
 use crate::studies::run_study;
 use nalgebra::DMatrix;
@@ -389,7 +389,11 @@ impl Calibrator<'_> {
         let mut cfg = self.cell_config(p, CellKind::Tension, t.model.seeds[0], theta_t, 1);
         cfg.output.every = 50;
         let opts = EnvelopeOptions {
-            angles: envelope_angles(t.calibration.envelope_paths)?,
+            angles: envelope_path_angles(
+                t.calibration.envelope_paths,
+                t.calibration.envelope_tc_paths,
+                t.targets.tensile_strength.value / t.targets.compressive_strength.value,
+            )?,
             stop_fraction: 0.9,
             min_final_strain: 4.0 * t.targets.compressive_strength.value / t.targets.young.value,
         };

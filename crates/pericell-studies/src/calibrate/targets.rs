@@ -261,6 +261,10 @@ pub struct Procedure {
     /// Default 8.
     #[serde(default = "d_envelope")]
     pub envelope_paths: usize,
+    /// More envelope paths per tension–compression quadrant, placed where
+    /// the envelope bends for the targets' f_t/f_c. Default 2.
+    #[serde(default = "d_envelope_tc")]
+    pub envelope_tc_paths: usize,
     /// Re-check the most brittle orientation with the final parameters.
     /// Default true.
     #[serde(default = "d_true")]
@@ -274,6 +278,7 @@ impl Default for Procedure {
             steps_per_unit_strain: d_rate(),
             max_evaluations: d_evals(),
             envelope_paths: d_envelope(),
+            envelope_tc_paths: d_envelope_tc(),
             recheck_orientation: true,
         }
     }
@@ -343,6 +348,9 @@ fn d_evals() -> usize {
 }
 fn d_envelope() -> usize {
     8
+}
+fn d_envelope_tc() -> usize {
+    2
 }
 fn d_true() -> bool {
     true
@@ -583,6 +591,13 @@ impl TargetsFile {
                 "calibration.envelope_paths",
                 c.envelope_paths.to_string(),
                 "must be 0 (no envelope) or between 3 and 72",
+            ));
+        }
+        if c.envelope_tc_paths > 18 {
+            return Err(err(
+                "calibration.envelope_tc_paths",
+                c.envelope_tc_paths.to_string(),
+                "must be at most 18 (2 is the default)",
             ));
         }
         Ok(())

@@ -16,7 +16,7 @@ use crate::{
 };
 use pericell_core::{
     cell::rotation,
-    control::MixedControl,
+    control::{MixedControl, RateControl},
     dem::{elastic::affine_stiffness, Engine, StepReport},
     generate::CompactionParams,
     generate_packing,
@@ -294,13 +294,20 @@ fn simulate<L: BondLaw>(
         .kinetic_limit
         .unwrap_or(cfg.model.law.engine_defaults().kinetic_limit);
     let (mut energies, mut past_peak) = ((0.0, 0.0), false);
+    // Its limit comes from the energies at the peak: the current stored
+    // energy falls as the cell unloads, which would make it ever stricter.
+    let mut rate = RateControl::new(&cfg.control, kinetic_limit);
     let (rep, stop) = loop {
         let factor = if past_peak {
-            cfg.control
-                .drive_factor(kinetic_limit, energies.0, energies.1)
+            rate.factor(energies.0)
         } else {
             1.0
         };
+        // Under rate control, a state counts for the post-peak stop only
+        // when the drive runs at full speed (the kinetic energy is below
+        // its limit): a stress passing through the stop during a dynamic
+        // event or an unloading is not an equilibrium.
+        let settled = factor >= 1.0;
         let dt = dt_progress * factor;
         let de = ctrl.increment(t, t + dt, &strain, &stress);
         let rep = engine.step(&voigt_to_strain(&de))?;
@@ -315,6 +322,9 @@ fn simulate<L: BondLaw>(
             .map(|k| (b[k] - ctrl.target(k, t).0).abs())
             .fold(0.0, f64::max);
         let (raised, post_peak) = stats.update(drive_strain, drive_stress, lateral);
+        if raised {
+            rate.at_peak(energies.1, energies.0);
+        }
         past_peak = post_peak;
         stats.energies(&rep.energies, raised, post_peak);
         if observers.iter().any(|o| o.every_step()) {
@@ -335,7 +345,10 @@ fn simulate<L: BondLaw>(
         }
         let reason = if t >= l.final_strain - 0.5 * dt_progress {
             Some(StopReason::FinalStrain)
-        } else if l.stop_fraction > 0.0 && post_peak && drive_stress <= l.stop_fraction * stats.peak
+        } else if l.stop_fraction > 0.0
+            && post_peak
+            && settled
+            && drive_stress <= l.stop_fraction * stats.peak
         {
             Some(StopReason::PostPeak)
         } else if rep.step >= l.max_steps as u64 {

@@ -70,7 +70,9 @@ pub struct EngineDefaults {
 
 impl EngineDefaults {
     /// pericell's: strong damping for quasi-static runs, half the stability
-    /// limit.
+    /// limit, no rate control of the drive after the peak (with it, the
+    /// seeds' fracture energies of the bundled calibration scatter three
+    /// times as much; see `ControlParams::kinetic_limit`).
     pub const PERICELL: Self = Self {
         damping: 0.8,
         damping_sign: DampingSign::HalfStep,

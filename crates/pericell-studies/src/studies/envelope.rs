@@ -8,7 +8,8 @@
 //! direction (θ = 0° uniaxial tension along x, 90° tension along y, 180°
 //! uniaxial compression, 225° equibiaxial compression). The default angles
 //! are θ = k · 360°/16, k = 0 … 15 ([`envelope_angles`]), covering the four
-//! quadrants. A path only has to reach its peak, so it stops just past it:
+//! quadrants, and three more in each tension–compression quadrant placed
+//! where the envelope bends ([`tension_compression_angles`]). A path only has to reach its peak, so it stops just past it:
 //! `loading.stop_fraction` is set to [`EnvelopeOptions::stop_fraction`]
 //! (default 0.9) and `loading.final_strain` is raised to at least
 //! [`EnvelopeOptions::min_final_strain`] (default 1 %) so that compressive
@@ -79,6 +80,64 @@ pub fn envelope_angles(k: usize) -> Result<Vec<f64>, RunError> {
     Ok((0..k).map(|i| i as f64 * 360.0 / k as f64).collect())
 }
 
+/// Default extra paths per tension–compression quadrant.
+pub const TENSION_COMPRESSION_PATHS: usize = 3;
+
+/// Default f_t/f_c assumed when placing the tension–compression paths.
+pub const STRENGTH_RATIO: f64 = 0.1;
+
+/// Extra stress angles in the two tension–compression quadrants, where
+/// concrete envelopes bend: equally spaced angles put nearly all their
+/// points next to uniaxial tension, because f_t ≪ f_c. These angles sample
+/// the straight line from (f_t, 0) to (0, −f_c) instead, at the fractions
+/// s = i/(n+1), i = 1 … n, of the way to f_t, with f_t/f_c = `ratio`:
+///
+/// θ_i = 360° − atan((1 − s) / (ratio · s)),
+///
+/// rounded to 0.01°, and their mirrors 90° − θ_i (σ_xx ↔ σ_yy). With ratio 0.1 and n = 3 that
+/// is 271.9°, 275.7°, 286.7° and 163.3°, 174.3°, 178.1°.
+pub fn tension_compression_angles(n: usize, ratio: f64) -> Result<Vec<f64>, RunError> {
+    if !(ratio.is_finite() && ratio > 0.0 && ratio < 1.0) {
+        return Err(invalid(format!(
+            "strength ratio f_t/f_c = {ratio}: give a value in (0, 1), e.g. 0.1 for concrete"
+        )));
+    }
+    if n > 90 {
+        return Err(invalid(format!(
+            "{n} tension–compression paths per quadrant are too many (at most 90)"
+        )));
+    }
+    let mut out = Vec::with_capacity(2 * n);
+    for i in 1..=n {
+        let s = i as f64 / (n + 1) as f64;
+        let exact = 360.0 - ((1.0 - s) / (ratio * s)).atan().to_degrees();
+        // Rounded to 0.01° for readable member names.
+        let theta = (exact * 100.0).round() / 100.0;
+        out.push(theta);
+        out.push(wrap_degrees(90.0 - theta));
+    }
+    Ok(out)
+}
+
+/// The envelope's paths: `uniform` equally spaced angles
+/// ([`envelope_angles`]) and `tension_compression` more per
+/// tension–compression quadrant ([`tension_compression_angles`] at f_t/f_c
+/// = `ratio`), in increasing angle.
+pub fn envelope_path_angles(
+    uniform: usize,
+    tension_compression: usize,
+    ratio: f64,
+) -> Result<Vec<f64>, RunError> {
+    let mut angles = envelope_angles(uniform)?;
+    for a in tension_compression_angles(tension_compression, ratio)? {
+        if !angles.iter().any(|b| same_angle(a, *b)) {
+            angles.push(a);
+        }
+    }
+    angles.sort_by(f64::total_cmp);
+    Ok(angles)
+}
+
 /// One parameter set of the envelope study.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ParameterSet {
@@ -94,7 +153,7 @@ pub struct ParameterSet {
 #[derive(Debug, Clone, PartialEq)]
 pub struct EnvelopeOptions {
     /// Stress angles (degrees) in the (σ_xx, σ_yy) plane. Default
-    /// [`envelope_angles`]`(16)`.
+    /// [`envelope_path_angles`]`(16, 3, 0.1)`: 22 paths.
     pub angles: Vec<f64>,
     /// Post-peak fraction of the peak that ends each path. Default 0.9.
     pub stop_fraction: f64,
@@ -105,7 +164,8 @@ pub struct EnvelopeOptions {
 impl Default for EnvelopeOptions {
     fn default() -> Self {
         Self {
-            angles: envelope_angles(16).expect("valid count"),
+            angles: envelope_path_angles(16, TENSION_COMPRESSION_PATHS, STRENGTH_RATIO)
+                .expect("valid counts"),
             stop_fraction: 0.9,
             min_final_strain: 1e-2,
         }
@@ -642,6 +702,27 @@ mod tests {
         assert_eq!(wrap_degrees(360.0), 0.0);
     }
 
+    #[test]
+    fn tension_compression_paths_sample_the_line_from_ft_to_fc() {
+        let ratio = 0.1;
+        let a = tension_compression_angles(3, ratio).unwrap();
+        assert_eq!(a.len(), 6);
+        for (i, pair) in a.chunks(2).enumerate() {
+            // The direction meets the line σ_xx/f_t − σ_yy/f_c = 1 at s.
+            let s = (i + 1) as f64 / 4.0;
+            let (sn, cs) = pair[0].to_radians().sin_cos();
+            let t = 1.0 / (cs / ratio - sn);
+            assert!((t * cs / ratio - s).abs() < 1e-3, "{pair:?}");
+            assert!(pair[0] > 270.0 && pair[0] < 360.0);
+            assert!(same_angle(pair[1], 90.0 - pair[0]));
+        }
+        let all = envelope_path_angles(16, 3, ratio).unwrap();
+        assert_eq!(all.len(), 22);
+        assert!(all.windows(2).all(|w| w[0] < w[1]));
+        assert!(tension_compression_angles(3, 0.0).is_err());
+        assert_eq!(envelope_path_angles(8, 0, ratio).unwrap().len(), 8);
+    }
+
     fn path(angle: f64, peaked: bool) -> EnvelopePath {
         let (sn, cs) = angle.to_radians().sin_cos();
         EnvelopePath {
@@ -778,6 +859,13 @@ mod args {
         /// Number of equally spaced stress angles (a multiple of 8 includes 0°, 90°, 180°, 225°).
         #[arg(long, default_value_t = 16)]
         paths: usize,
+        /// More paths per tension–compression quadrant, placed along the line from
+        /// (f_t, 0) to (0, −f_c) where the envelope bends.
+        #[arg(long, default_value_t = TENSION_COMPRESSION_PATHS)]
+        tc_paths: usize,
+        /// The f_t/f_c used to place the tension–compression paths.
+        #[arg(long, default_value_t = STRENGTH_RATIO)]
+        strength_ratio: f64,
         /// Each path stops after its peak at this fraction of it.
         #[arg(long, default_value_t = 0.9)]
         stop_fraction: f64,
@@ -793,7 +881,7 @@ mod args {
         }
         fn study(self) -> Result<EnvelopeStudy, RunError> {
             let options = EnvelopeOptions {
-                angles: envelope_angles(self.paths)?,
+                angles: envelope_path_angles(self.paths, self.tc_paths, self.strength_ratio)?,
                 stop_fraction: self.stop_fraction,
                 min_final_strain: self.min_final_strain,
             };

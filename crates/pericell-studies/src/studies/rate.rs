@@ -4,9 +4,11 @@
 //!
 //! Members `rate-<rate>` differ only in `loading.steps_per_unit_strain`.
 //! Per member: the peak and its strain, the strains at 50 % and 20 % after
-//! the peak, the dissipated and damping energy densities and the lateral
-//! stress errors; against the slowest rate, the relative differences of
-//! the peak and of the dissipated energy.
+//! the peak, the dissipated and damping energy densities, the damping
+//! share after the peak and the lateral stress errors; against the slowest
+//! rate, the relative differences of the peak, of the dissipated energy
+//! (the softening energy G_F and what calibration reads) and of the strain
+//! at 20 % post-peak.
 //!
 //! Outputs besides the sweep's: `rate.csv`, `rate.json` ([`RateReport`]),
 //! `fig8b.png` (the driving stress–strain curve of every rate) and
@@ -32,6 +34,8 @@ pub struct RateResult {
     pub peak_vs_slowest: Option<f64>,
     /// Dissipated energy density over the slowest rate's, minus 1.
     pub dissipated_vs_slowest: Option<f64>,
+    /// Strain at 20 % post-peak over the slowest rate's, minus 1.
+    pub strain_at_20_vs_slowest: Option<f64>,
     /// Its run summary (`None` when it failed).
     pub summary: Option<RunSummary>,
 }
@@ -127,13 +131,16 @@ impl Study for RateStudy {
             .zip(members)
             .map(|(&rate, m)| {
                 let s = m.summary();
-                let vs =
-                    |f: fn(&RunSummary) -> f64| s.zip(reference).and_then(|(s, r)| rel(f(s), f(r)));
+                let vs_opt = |f: fn(&RunSummary) -> Option<f64>| {
+                    s.zip(reference).and_then(|(s, r)| rel(f(s)?, f(r)?))
+                };
+
                 RateResult {
                     steps_per_unit_strain: rate,
                     member: m.name.clone(),
-                    peak_vs_slowest: vs(|s| s.peak_stress),
-                    dissipated_vs_slowest: vs(|s| s.dissipated_energy_density),
+                    peak_vs_slowest: vs_opt(|s| Some(s.peak_stress)),
+                    dissipated_vs_slowest: vs_opt(|s| Some(s.dissipated_energy_density)),
+                    strain_at_20_vs_slowest: vs_opt(|s| s.strain_at_20_post_peak),
                     summary: s.cloned(),
                 }
             })
@@ -161,9 +168,11 @@ impl Study for RateStudy {
                 "strain_at_20_post_peak",
                 "dissipated_energy_density_J_per_m3",
                 "damping_energy_density_J_per_m3",
+                "damping_share_after_peak",
                 "max_lateral_after_peak",
                 "peak_vs_slowest",
                 "dissipated_vs_slowest",
+                "strain_at_20_vs_slowest",
             ],
         )?;
         for r in &report.results {
@@ -175,9 +184,11 @@ impl Study for RateStudy {
                 fmt_opt(s.and_then(|s| s.strain_at_20_post_peak)),
                 fmt_opt(s.map(|s| s.dissipated_energy_density)),
                 fmt_opt(s.map(|s| s.damping_energy_density)),
+                fmt_opt(s.and_then(|s| s.damping_share_after_peak)),
                 fmt_opt(s.map(|s| s.max_lateral_after_peak)),
                 fmt_opt(r.peak_vs_slowest),
                 fmt_opt(r.dissipated_vs_slowest),
+                fmt_opt(r.strain_at_20_vs_slowest),
             ])?;
         }
         let mut curves = LinePlot::new(
@@ -208,14 +219,21 @@ impl Study for RateStudy {
 
     fn lines(&self, report: &RateReport) -> Vec<String> {
         let mut out = vec![format!(
-            "{:>12}  {:>10}  {:>11}  {:>16}  {:>10}  {:>10}",
-            "steps/strain", "peak (MPa)", "peak strain", "dissipated (J/m³)", "Δpeak", "Δdiss."
+            "{:>12}  {:>10}  {:>11}  {:>16}  {:>8}  {:>10}  {:>10}  {:>10}",
+            "steps/strain",
+            "peak (MPa)",
+            "peak strain",
+            "dissipated (J/m³)",
+            "damping",
+            "Δpeak",
+            "Δdiss.",
+            "Δε(20 %)"
         )];
         let pct = |v: Option<f64>| v.map_or("—".into(), |v| format!("{:+.2} %", 100.0 * v));
         for r in &report.results {
             let s = r.summary.as_ref();
             out.push(format!(
-                "{:>12e}  {:>10}  {:>11}  {:>16}  {:>10}  {:>10}",
+                "{:>12e}  {:>10}  {:>11}  {:>16}  {:>8}  {:>10}  {:>10}  {:>10}",
                 r.steps_per_unit_strain,
                 s.map_or("—".into(), |s| format!("{:.4}", s.peak_stress / 1e6)),
                 s.map_or("—".into(), |s| format!("{:.4e}", s.peak_strain)),
@@ -223,8 +241,11 @@ impl Study for RateStudy {
                     "{:.5e}",
                     s.dissipated_energy_density
                 )),
+                s.and_then(|s| s.damping_share_after_peak)
+                    .map_or("—".into(), |d| format!("{:.1} %", 100.0 * d)),
                 pct(r.peak_vs_slowest),
                 pct(r.dissipated_vs_slowest),
+                pct(r.strain_at_20_vs_slowest),
             ));
         }
         out.push(format!(
