@@ -112,11 +112,16 @@ pub fn tension_compression_angles(n: usize, ratio: f64) -> Result<Vec<f64>, RunE
         let s = i as f64 / (n + 1) as f64;
         let exact = 360.0 - ((1.0 - s) / (ratio * s)).atan().to_degrees();
         // Rounded to 0.01° for readable member names.
-        let theta = (exact * 100.0).round() / 100.0;
+        let theta = round_centi(exact);
         out.push(theta);
-        out.push(wrap_degrees(90.0 - theta));
+        out.push(round_centi(wrap_degrees(90.0 - theta)));
     }
     Ok(out)
+}
+
+/// `a` rounded to 0.01.
+fn round_centi(a: f64) -> f64 {
+    (a * 100.0).round() / 100.0
 }
 
 /// The envelope's paths: `uniform` equally spaced angles
@@ -715,6 +720,11 @@ mod tests {
             assert!((t * cs / ratio - s).abs() < 1e-3, "{pair:?}");
             assert!(pair[0] > 270.0 && pair[0] < 360.0);
             assert!(same_angle(pair[1], 90.0 - pair[0]));
+            assert_eq!(
+                pair[1],
+                (pair[1] * 100.0).round() / 100.0,
+                "names stay short"
+            );
         }
         let all = envelope_path_angles(16, 3, ratio).unwrap();
         assert_eq!(all.len(), 22);
