@@ -297,14 +297,16 @@ def study_orientation(
     *,
     axis: Tuple[float, float, float] = (0.0, 0.0, 1.0),
     drop: Optional[float] = None,
+    seeds: Optional[Sequence[int]] = None,
     overrides: Optional[_Overrides] = None,
     threads: Optional[int] = None,
 ) -> Dict[str, Any]:
     """The orientation study (``pericell study orientation``) into ``out``:
     the path of ``config`` with the cell rotated about ``axis`` by each of
-    ``angles`` (degrees; default 0, 7.5, …, 90); returns
-    ``orientation.json`` (``chosen``, ``results``, …). Resumes a folder it
-    finished in part."""
+    ``angles`` (degrees; default 0, 7.5, …, 90), on the packing of each of
+    ``seeds`` (``config`` must then generate its packing); returns
+    ``orientation.json`` (``chosen``, ``significant``, ``angles``,
+    ``results``, …). Resumes a folder it finished in part."""
 
 def study_size(
     config: _Config,
@@ -325,6 +327,8 @@ def study_envelope(
     out: Union[str, "os.PathLike[str]"],
     paths: int = 16,
     *,
+    tc_paths: int = 3,
+    strength_ratio: float = 0.1,
     names: Optional[Sequence[str]] = None,
     stop_fraction: float = 0.9,
     min_final_strain: float = 1e-2,
@@ -332,9 +336,10 @@ def study_envelope(
     threads: Optional[int] = None,
 ) -> Dict[str, Any]:
     """The plane-stress failure envelope (``pericell study envelope``):
-    ``paths`` proportional biaxial paths per parameter set (one per config,
-    named by ``names``, the file stem or ``set-<k>``); returns
-    ``envelope.json``."""
+    ``paths`` equally spaced proportional biaxial paths and ``tc_paths``
+    more per tension–compression quadrant (placed for f_t/f_c =
+    ``strength_ratio``) per parameter set (one per config, named by
+    ``names``, the file stem or ``set-<k>``); returns ``envelope.json``."""
 
 def study_rate(
     config: _Config,
