@@ -214,14 +214,20 @@ fn cancelled_sweep_reruns_only_missing_members() {
     assert!(err.contains("cancelled"), "{err}");
     let jobs: serde_json::Value = serde_json::from_str(&read(out.join("slurm/jobs.json"))).unwrap();
     let job = jobs[0]["job"].as_str().unwrap().to_string();
-    let q = Command::new("squeue")
-        .args(["-h", "-j", &job])
-        .output()
-        .unwrap();
-    assert!(
-        String::from_utf8_lossy(&q.stdout).trim().is_empty(),
-        "job {job} left in the queue"
-    );
+    // scancel is asynchronous: the cancelled array may show as completing
+    // for a moment, but must leave the queue.
+    let queued = || {
+        let q = Command::new("squeue")
+            .args(["-h", "-j", &job])
+            .output()
+            .unwrap();
+        !String::from_utf8_lossy(&q.stdout).trim().is_empty()
+    };
+    let cancelled_at = Instant::now();
+    while queued() && cancelled_at.elapsed() < Duration::from_secs(30) {
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    assert!(!queued(), "job {job} left in the queue");
     let before = count("summary.json");
     // Again: the finished members are read back, the others run.
     ok(&orientation(&cfg, &out, "slurm", angles));
