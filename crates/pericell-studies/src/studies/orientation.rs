@@ -369,7 +369,14 @@ impl Study for OrientationStudy {
                 .enumerate()
                 .map(|(k, &seed)| PackingChoice {
                     seed,
-                    angle: least_dissipation(&results[k * n_angles..(k + 1) * n_angles]),
+                    // The same choice on this packing's runs alone.
+                    angle: Choice::of(
+                        &self.options.angles,
+                        &measures[k * n_angles..(k + 1) * n_angles],
+                        1,
+                    )
+                    .chosen
+                    .map(|c| c.angle),
                 })
                 .collect(),
             excluded: choice
@@ -611,18 +618,6 @@ impl Choice {
             t,
         }
     }
-}
-
-/// The least-dissipation angle among the included runs of one packing.
-fn least_dissipation(runs: &[AngleResult]) -> Option<f64> {
-    runs.iter()
-        .filter(|r| r.included)
-        .filter_map(|r| Some((r.angle, r.summary.as_ref()?.dissipated_energy_density)))
-        .fold(None, |b: Option<(f64, f64)>, (a, d)| match b {
-            Some(b) if b.1 <= d => Some(b),
-            _ => Some((a, d)),
-        })
-        .map(|b| b.0)
 }
 
 impl OrientationStudy {
