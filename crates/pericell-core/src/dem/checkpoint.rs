@@ -3,7 +3,9 @@
 //! Everything that a step reads is stored (cell transformation, particles,
 //! bonds with their carried branch and shear, law states, energies, the
 //! pending trapezoidal work term, step count and `dt`); masses, inertias
-//! and the adjacency lists are rebuilt deterministically. The serialization
+//! and the adjacency lists are rebuilt deterministically. Particles and
+//! bonds are stored in the engine's own numbering, together with that
+//! numbering, so the restored engine sums in the same order. The serialization
 //! format must round-trip `f64` exactly (JSON via `serde_json` needs its
 //! `float_roundtrip` feature; binary formats do so anyway).
 
@@ -11,14 +13,15 @@ use super::{
     cell_motion::CellMotion,
     energy::Energies,
     engine::{Engine, Pending},
+    order::Numbering,
     params::DemParams,
-    state::{split_bonds, Adjacency, BondData, BondOut, Particles, Scratch},
+    state::{join_bonds, split_bonds, Adjacency, BondData, BondOut, Particles, Scratch},
 };
 use crate::{law::BondLaw, CoreError};
 use serde::{de::DeserializeOwned, Deserialize, Serialize};
 
 /// Format version of [`Checkpoint`].
-pub const CHECKPOINT_VERSION: u32 = 1;
+pub const CHECKPOINT_VERSION: u32 = 2;
 
 /// Serializable full state of an [`Engine`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -32,12 +35,13 @@ pub struct Checkpoint<L: BondLaw> {
     pub params: DemParams,
     /// Cell.
     pub cell: CellMotion,
-    /// Particles (without derived masses).
+    /// Particles (without derived masses), in the engine's numbering.
     pub particles: Particles,
-    /// Bonds.
+    /// Bonds, in the engine's order and numbering.
     pub bonds: Vec<BondData>,
-    /// Law states.
+    /// Law states, in the engine's bond order.
     pub states: Vec<L::State>,
+    numbering: Numbering,
     /// Time step.
     pub dt: f64,
     /// Energies.
@@ -57,8 +61,9 @@ impl<L: BondLaw> Engine<L> {
             params: self.params,
             cell: self.cell.clone(),
             particles: self.particles.clone(),
-            bonds: self.bonds(),
+            bonds: join_bonds(&self.bonds, &self.hist),
             states: self.states.clone(),
+            numbering: self.numbering.clone(),
             dt: self.dt,
             energies: self.energies,
             steps: self.steps,
@@ -92,6 +97,11 @@ impl<L: BondLaw> Engine<L> {
                 "bonds do not fit the particles; the file is corrupt".into(),
             ));
         }
+        if !c.numbering.fits(n, c.bonds.len()) {
+            return Err(CoreError::InvalidCheckpoint(
+                "the particle or bond numbering does not fit; the file is corrupt".into(),
+            ));
+        }
         if !(c.dt.is_finite() && c.dt > 0.0) {
             return Err(CoreError::InvalidCheckpoint(format!(
                 "time step {} is not positive",
@@ -111,6 +121,7 @@ impl<L: BondLaw> Engine<L> {
             params: c.params,
             cell: c.cell,
             adjacency: Adjacency::from_ends(n, bonds.iter().map(|b| (b.i, b.j))),
+            numbering: c.numbering,
             scratch: Scratch {
                 bond_out: vec![BondOut::default(); bonds.len()],
                 ..Default::default()

@@ -6,6 +6,7 @@ use super::{
     energy::Energies,
     integrate::{particle_chunk, Gather, ParticleChunk, ParticlePartial},
     kinematics::{bond_chunk, BondPartial},
+    order::Numbering,
     params::{DemParams, TimestepRule},
     state::{
         bonds_from_network, join_bonds, Adjacency, BondData, BondGeom, BondHist, BondOut,
@@ -84,6 +85,9 @@ pub struct Engine<L: BondLaw> {
     pub(crate) hist: Vec<BondHist>,
     pub(crate) states: Vec<L::State>,
     pub(crate) adjacency: Adjacency,
+    /// Internal ↔ packing numbering (particles by bins of their
+    /// positions, bonds sorted by their internal ends).
+    pub(crate) numbering: Numbering,
     pub(crate) scratch: Scratch,
     pub(crate) dt: f64,
     pub(crate) energies: Energies,
@@ -209,11 +213,14 @@ fn check_network(packing: &Packing, network: &BondNetwork) -> Result<(), CoreErr
     Ok(())
 }
 
-/// Fractional positions and the cell matrix of a packing.
-fn fractional(packing: &Packing) -> (Vec<Vec3>, Mat3) {
+/// Fractional positions in the engine's numbering, the cell matrix of a
+/// packing and the numbering.
+fn fractional(packing: &Packing, network: &BondNetwork) -> (Vec<Vec3>, Mat3, Numbering) {
     let h = *packing.cell().h();
     let h_inv = *packing.cell().h_inv();
-    (packing.positions().iter().map(|x| h_inv * x).collect(), h)
+    let s: Vec<Vec3> = packing.positions().iter().map(|x| h_inv * x).collect();
+    let numbering = Numbering::in_bins(packing.cell(), &s, &network.bonds);
+    (numbering.particles_in(&s), h, numbering)
 }
 
 impl<L: BondLaw> Engine<L> {
@@ -228,9 +235,11 @@ impl<L: BondLaw> Engine<L> {
     ) -> Result<Self, CoreError> {
         params.validate()?;
         check_network(packing, network)?;
-        let (s, h) = fractional(packing);
-        let (bonds, hist) = bonds_from_network(network, &s, &h);
-        Ok(Self::assemble(packing, s, h, bonds, hist, law, params))
+        let (s, h, numbering) = fractional(packing, network);
+        let (bonds, hist) = bonds_from_network(network, &numbering, &s, &h);
+        Ok(Self::assemble(
+            packing, s, h, numbering, bonds, hist, law, params,
+        ))
     }
 
     /// [`Engine::new`] taking the network by value: it is dropped as soon
@@ -244,16 +253,20 @@ impl<L: BondLaw> Engine<L> {
     ) -> Result<Self, CoreError> {
         params.validate()?;
         check_network(packing, &network)?;
-        let (s, h) = fractional(packing);
-        let (bonds, hist) = bonds_from_network(&network, &s, &h);
+        let (s, h, numbering) = fractional(packing, &network);
+        let (bonds, hist) = bonds_from_network(&network, &numbering, &s, &h);
         drop(network);
-        Ok(Self::assemble(packing, s, h, bonds, hist, law, params))
+        Ok(Self::assemble(
+            packing, s, h, numbering, bonds, hist, law, params,
+        ))
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn assemble(
         packing: &Packing,
         s: Vec<Vec3>,
         h: Mat3,
+        numbering: Numbering,
         bonds: Vec<BondGeom>,
         hist: Vec<BondHist>,
         law: L,
@@ -264,12 +277,12 @@ impl<L: BondLaw> Engine<L> {
             v: vec![Vec3::zeros(); n],
             w: vec![Vec3::zeros(); n],
             s,
-            radius: packing.radii().to_vec(),
+            radius: numbering.particles_in(packing.radii()),
             mass: Vec::new(),
             inertia: Vec::new(),
         };
         particles.set_density(params.density);
-        let r = packing.radii();
+        let r = &particles.radius;
         let states = bonds
             .iter()
             .map(|b| law.initial_state(b.l0, r[b.i as usize], r[b.j as usize]))
@@ -279,6 +292,7 @@ impl<L: BondLaw> Engine<L> {
             params,
             cell: CellMotion::new(h),
             adjacency: Adjacency::from_ends(n, bonds.iter().map(|b| (b.i, b.j))),
+            numbering,
             states,
             scratch: Scratch {
                 bond_out: vec![BondOut::default(); bonds.len()],
@@ -377,16 +391,41 @@ impl<L: BondLaw> Engine<L> {
         self.steps
     }
 
-    /// Particles (fractional positions are unwrapped; see [`Particles`]).
-    pub fn particles(&self) -> &Particles {
-        &self.particles
+    /// Particles in the packing's order (fractional positions are
+    /// unwrapped; see [`Particles`]), as a copy: the engine stores them in
+    /// its own order.
+    pub fn particles(&self) -> Particles {
+        let (n, p) = (&self.numbering, &self.particles);
+        Particles {
+            s: n.particles_out(&p.s),
+            v: n.particles_out(&p.v),
+            w: n.particles_out(&p.w),
+            radius: n.particles_out(&p.radius),
+            mass: n.particles_out(&p.mass),
+            inertia: n.particles_out(&p.inertia),
+        }
+    }
+
+    /// Number of particles.
+    pub fn particle_count(&self) -> usize {
+        self.particles.len()
     }
 
     /// Bonds in the network's order (sorted by `(i, j)` for a built
-    /// network), as a copy: the engine stores their constant geometry and
-    /// their history apart.
+    /// network) and the packing's numbering, as a copy: the engine stores
+    /// their constant geometry and their history apart, in its own order.
     pub fn bonds(&self) -> Vec<BondData> {
-        join_bonds(&self.bonds, &self.hist)
+        let num = &self.numbering;
+        let mut b = join_bonds(&self.bonds, &self.hist);
+        for (x, &f) in b.iter_mut().zip(&num.flipped) {
+            (x.i, x.j) = (num.order[x.i as usize], num.order[x.j as usize]);
+            if f {
+                (x.i, x.j) = (x.j, x.i);
+                // `0 − k`, not `−k`: a zero shift stays +0.
+                (x.shift, x.branch, x.shear) = (x.shift.map(|k| 0.0 - k), -x.branch, -x.shear);
+            }
+        }
+        num.bonds_out(&b)
     }
 
     /// Number of bonds.
@@ -394,27 +433,42 @@ impl<L: BondLaw> Engine<L> {
         self.bonds.len()
     }
 
-    /// Law states, one per bond.
-    pub fn bond_states(&self) -> &[L::State] {
-        &self.states
+    /// Law states, one per bond, in the network's order.
+    pub fn bond_states(&self) -> Vec<L::State> {
+        self.numbering.bonds_out(&self.states)
     }
 
-    /// Bond forces and torques of the last step (force on `i`; `−force` on `j`).
-    pub fn bond_forces(&self) -> &[crate::dem::state::BondOut] {
-        &self.scratch.bond_out
+    /// Bond forces and torques on the `i` ends in the last step (the force
+    /// on `j` is `−force`), in the network's order and numbering.
+    pub fn bond_forces(&self) -> Vec<BondOut> {
+        let mut out = self.scratch.bond_out.clone();
+        let torque_j = &self.scratch.torque_j;
+        for (k, o) in out.iter_mut().enumerate() {
+            if self.numbering.flipped[k] {
+                o.force = -o.force;
+                // With YADE's kinematics the ends' torques differ.
+                if let Some(t) = torque_j.get(k) {
+                    o.torque = *t;
+                }
+            }
+        }
+        self.numbering.bonds_out(&out)
     }
 
-    /// Cartesian positions wrapped into the cell.
+    /// Cartesian positions wrapped into the cell, in the packing's order.
     pub fn positions_wrapped(&self) -> Vec<Vec3> {
         let h = self.cell.h();
-        self.particles
+        let x: Vec<Vec3> = self
+            .particles
             .s
             .iter()
             .map(|s| h * crate::PeriodicCell::wrap_fractional(s))
-            .collect()
+            .collect();
+        self.numbering.particles_out(&x)
     }
 
-    /// Sets fluctuation and angular velocities (e.g. for energy tests).
+    /// Sets fluctuation and angular velocities, in the packing's order
+    /// (e.g. for energy tests).
     pub fn set_velocities(&mut self, v: &[Vec3], w: &[Vec3]) -> Result<(), CoreError> {
         let n = self.particles.len();
         if v.len() != n || w.len() != n {
@@ -424,8 +478,8 @@ impl<L: BondLaw> Engine<L> {
                 reason: "give one velocity and one angular velocity per particle",
             });
         }
-        self.particles.v.copy_from_slice(v);
-        self.particles.w.copy_from_slice(w);
+        self.particles.v = self.numbering.particles_in(v);
+        self.particles.w = self.numbering.particles_in(w);
         self.fresh_velocities = true;
         Ok(())
     }

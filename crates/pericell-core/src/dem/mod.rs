@@ -28,6 +28,7 @@ pub mod engine;
 pub mod integrate;
 pub mod kinematics;
 pub(crate) mod lanes;
+pub(crate) mod order;
 pub mod params;
 pub mod state;
 pub mod timestep;

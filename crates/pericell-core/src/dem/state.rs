@@ -266,27 +266,24 @@ impl Scratch {
     }
 }
 
-/// Bonds from a network, with initial lengths recomputed from the engine's
-/// own fractional positions so the start is exactly stress-free. Shifts must
-/// fit `i8` (checked by the engine beforehand).
+/// The bonds of `network` in the engine's numbering, with initial lengths
+/// recomputed from the engine's own fractional positions `s` (internal
+/// order) so the start is exactly stress-free. Shifts must fit `i8`
+/// (checked by the engine beforehand).
 pub(crate) fn bonds_from_network(
     network: &BondNetwork,
+    numbering: &super::order::Numbering,
     s: &[Vec3],
     h: &crate::Mat3,
 ) -> (Vec<BondGeom>, Vec<BondHist>) {
-    let mut geom = Vec::with_capacity(network.bonds.len());
-    let mut hist = Vec::with_capacity(network.bonds.len());
-    for b in &network.bonds {
-        let shift = crate::cell::shift_vec(b.shift);
-        let branch = h * (s[b.j as usize] - s[b.i as usize] + shift);
+    let n = network.bonds.len();
+    let (mut geom, mut hist) = (Vec::with_capacity(n), Vec::with_capacity(n));
+    for (k, &b) in numbering.bond_order.iter().enumerate() {
+        let b = &network.bonds[b as usize];
+        let (i, j, k) = numbering.internal_ends(k, b);
+        let branch = h * (s[j as usize] - s[i as usize] + crate::cell::shift_vec(k));
         let l0 = branch.norm();
-        geom.push(BondGeom::new(
-            b.i,
-            b.j,
-            l0,
-            b.area,
-            b.shift.map(|k| k as i8),
-        ));
+        geom.push(BondGeom::new(i, j, l0, b.area, k.map(|k| k as i8)));
         hist.push(BondHist::new(branch, Vec3::zeros()));
     }
     (geom, hist)

@@ -56,9 +56,10 @@ impl<L: BondLaw> CellView for EngineView<'_, L> {
         let engine = self.engine;
         let h = engine.cell_matrix();
         let positions = engine.positions_wrapped();
-        let s = &engine.particles().s;
+        let s = engine.particles().s;
         let forces = engine.bond_forces();
         let bonds = engine.bonds();
+        let states = engine.bond_states();
         let mut snap = Snapshot {
             cell: PeriodicCell::new(h)?,
             radii: self.radii.to_vec(),
@@ -73,8 +74,7 @@ impl<L: BondLaw> CellView for EngineView<'_, L> {
             let xi = positions[b.i as usize];
             snap.segments.push((xi, xi + branch));
             snap.ends.push((b.i, b.j));
-            snap.damage
-                .push(engine.law().damage(&engine.bond_states()[k]));
+            snap.damage.push(engine.law().damage(&states[k]));
             snap.normal_stress
                 .push(forces[k].force.dot(&branch.normalize()) / b.area);
         }

@@ -404,7 +404,7 @@ fn simulate<L: BondLaw>(
 
 /// Particles of the engine without a bond.
 fn unbonded_particles<L: BondLaw>(engine: &Engine<L>) -> usize {
-    let mut bonded = vec![false; engine.particles().len()];
+    let mut bonded = vec![false; engine.particle_count()];
     for b in engine.bonds() {
         bonded[b.i as usize] = true;
         bonded[b.j as usize] = true;
