@@ -402,3 +402,61 @@ fn shifts_outside_i8_are_refused() {
     let e = Engine::restore(c).unwrap_err();
     assert!(e.to_string().contains("shift"), "{e}");
 }
+
+/// The engine's own numbering is invisible: the same spheres given in
+/// another order (and bonds listed the other way round) give the same
+/// stresses and energies to round-off, and the accessors report bonds,
+/// forces and particles in the numbering they were given in.
+#[test]
+fn any_packing_order_gives_the_same_run() {
+    let (p, net) = random_model();
+    let n = p.len() as u32;
+    // A scramble of the spheres: packing index q of the new packing holds
+    // old sphere perm[q].
+    let perm: Vec<u32> = (0..n).map(|q| (q * 97 + 13) % n).collect();
+    let pick = |v: &[Vec3]| perm.iter().map(|&o| v[o as usize]).collect::<Vec<_>>();
+    let radii = perm.iter().map(|&o| p.radii()[o as usize]).collect();
+    let q = Packing::new(p.cell().clone(), pick(p.positions()), radii).unwrap();
+    let net_q = BondNetwork::build(&q, 1.5).unwrap();
+    assert_eq!(net_q.bonds.len(), net.bonds.len());
+    let mut a = Engine::new(p, net, damage_law(), DemParams::default()).unwrap();
+    let mut b = Engine::new(&q, &net_q, damage_law(), DemParams::default()).unwrap();
+    let (ra, rb) = (uniaxial(&mut a, 2e-6, 150), uniaxial(&mut b, 2e-6, 150));
+    let (ra, rb) = (ra.last().unwrap(), rb.last().unwrap());
+    assert!(ra.counts.damaged > 0, "the run reached damage");
+    assert_eq!(ra.counts, rb.counts);
+    assert!(rel(&ra.stress, &rb.stress) < 1e-9, "{} {}", ra.stress, rb.stress);
+    let (ea, eb) = (ra.energies, rb.energies);
+    assert!((ea.damage - eb.damage).abs() <= 1e-9 * ea.damage);
+    // Bonds and forces in the given numbering: bond (i, j) of `net_q` is
+    // the bond (perm[i], perm[j]) of `net`, in either direction.
+    let (fa, fb) = (a.bond_forces(), b.bond_forces());
+    let (ba, bb) = (a.bonds(), b.bonds());
+    let index: std::collections::HashMap<(u32, u32), usize> = ba
+        .iter()
+        .enumerate()
+        .map(|(k, x)| ((x.i, x.j), k))
+        .collect();
+    for (k, x) in bb.iter().enumerate() {
+        let (i, j) = (perm[x.i as usize], perm[x.j as usize]);
+        let (m, sign) = match index.get(&(i, j)) {
+            Some(&m) => (m, 1.0),
+            None => (index[&(j, i)], -1.0),
+        };
+        let (f, g) = (fb[k].force, fa[m].force * sign);
+        // Strains cancel the lengths' leading digits: round-off in the
+        // positions shows in the forces ~10⁴ larger.
+        assert!((f - g).norm() <= 1e-7 * g.norm().max(1e-12), "bond {k}");
+        assert!((bb[k].branch - ba[m].branch * sign).norm() < 1e-15);
+        assert_eq!(bb[k].l0, ba[m].l0);
+    }
+    // Particles: sphere q of `b` is sphere perm[q] of `a`.
+    let (xa, xb) = (a.positions_wrapped(), b.positions_wrapped());
+    let (pa, pb) = (a.particles(), b.particles());
+    for qk in 0..n as usize {
+        let o = perm[qk] as usize;
+        assert!((xa[o] - xb[qk]).norm() < 1e-12);
+        assert_eq!(pa.radius[o], pb.radius[qk]);
+        assert!((pa.v[o] - pb.v[qk]).norm() <= 1e-7 * pa.v[o].norm().max(1e-12));
+    }
+}
