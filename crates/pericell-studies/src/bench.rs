@@ -49,6 +49,13 @@ pub struct BenchCase {
     pub bytes_per_bond: f64,
     /// Time to generate (or read) and bond the packing (s).
     pub generation_seconds: f64,
+    /// Bytes a step reads and writes per bond (both passes; see
+    /// `pericell_core::dem::traffic`).
+    pub traffic_bytes_per_bond: f64,
+    /// … of which the bond pass.
+    pub bond_pass_bytes_per_bond: f64,
+    /// The memory bandwidth these bytes take at the measured speed (B/s).
+    pub bandwidth_bytes_per_second: f64,
 }
 
 /// Peak resident memory of this process (VmHWM), if the OS tells.
@@ -173,15 +180,16 @@ fn time_cases<L: BondLaw + Clone>(
     law: L,
     progress: &mut dyn FnMut(&str),
 ) -> Result<Vec<BenchCase>, RunError> {
-    let Prepared { packing, first, .. } = &prep;
     let threads = rayon::current_num_threads();
-    let nbonds = first.bonds.len();
+    let nbonds = prep.first.bonds.len();
     let (eb, gb) = law.moduli();
-    let c0 = affine_stiffness(packing, first, eb, gb);
+    let c0 = affine_stiffness(&prep.packing, &prep.first, eb, gb);
     let steps = prep.steps;
     // The engine consumes the network, so none is held during a run (the
     // peak memory is the engine's); the second case bonds the packing again.
-    let mut first = Some(prep.first.clone());
+    let Prepared { packing, first, .. } = prep;
+    let packing = &packing;
+    let mut first = Some(first);
     let mut out = Vec::new();
     for controller in [false, true] {
         progress(&format!(
@@ -214,6 +222,8 @@ fn time_cases<L: BondLaw + Clone>(
         }
         let seconds = t.elapsed().as_secs_f64();
         let ups = nbonds as f64 * steps as f64 / seconds;
+        let traffic = eng.traffic();
+        let per_bond = traffic.total() as f64 / nbonds.max(1) as f64;
         let peak = peak_memory_bytes();
         out.push(BenchCase {
             packing: prep.label.clone(),
@@ -229,6 +239,9 @@ fn time_cases<L: BondLaw + Clone>(
             peak_memory_bytes: peak,
             bytes_per_bond: peak as f64 / nbonds as f64,
             generation_seconds: prep.generation_seconds,
+            traffic_bytes_per_bond: per_bond,
+            bond_pass_bytes_per_bond: traffic.bond_pass as f64 / nbonds.max(1) as f64,
+            bandwidth_bytes_per_second: per_bond * ups,
         });
     }
     Ok(out)

@@ -54,7 +54,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     let cells: Vec<String> = all.iter().step_by(2).map(|c| c.packing.clone()).collect();
     println!("law {}; cells: {}", args.law, cells.join(", "));
     println!(
-        "{:>9} {:>9} {:>6} {:>7} {:>10} {:>9} {:>12} {:>12} {:>10} {:>8}",
+        "{:>9} {:>9} {:>6} {:>7} {:>10} {:>9} {:>12} {:>12} {:>10} {:>8} {:>11} {:>6}",
         "particles",
         "bonds",
         "steps",
@@ -64,11 +64,13 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         "updates/s",
         "per core",
         "peak MiB",
-        "B/bond"
+        "B/bond",
+        "B/bond·step",
+        "GB/s"
     );
     for c in &all {
         println!(
-            "{:>9} {:>9} {:>6} {:>7} {:>10} {:>9.3} {:>12.3e} {:>12.3e} {:>10.1} {:>8.0}",
+            "{:>9} {:>9} {:>6} {:>7} {:>10} {:>9.3} {:>12.3e} {:>12.3e} {:>10.1} {:>8.0} {:>11.0} {:>6.1}",
             c.particles,
             c.bonds,
             c.steps,
@@ -78,7 +80,9 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
             c.bond_updates_per_second,
             c.bond_updates_per_second_per_core,
             c.peak_memory_bytes as f64 / 1048576.0,
-            c.bytes_per_bond
+            c.bytes_per_bond,
+            c.traffic_bytes_per_bond,
+            c.bandwidth_bytes_per_second / 1e9
         );
     }
     Ok(())

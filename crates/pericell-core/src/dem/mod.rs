@@ -32,6 +32,7 @@ pub(crate) mod order;
 pub mod params;
 pub mod state;
 pub mod timestep;
+pub mod traffic;
 mod yade;
 
 #[cfg(test)]
@@ -43,6 +44,7 @@ pub use elastic::{affine_stiffness, dynamic_stiffness, StiffnessParams};
 pub use energy::Energies;
 pub use engine::{on_pool, BondCounts, Engine, StepReport};
 pub use params::{DampingSign, DemParams, TimestepRule};
+pub use traffic::Traffic;
 
 /// Fixed chunk length of every parallel pass; it, not the thread count,
 /// fixes the summation order.
