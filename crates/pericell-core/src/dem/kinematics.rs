@@ -171,7 +171,6 @@ struct Group {
     l: V,
     n: V,
     len: F,
-    inv_len: F,
     eps_n: F,
     shear: V,
     normal: F,
@@ -297,11 +296,11 @@ fn batch<L: BondLaw>(
         let l = p.h.mul(&(sj - si + shift));
         let len = l.dot(&l).sqrt();
         let inv_len = one / len;
+        let l0 = F::from_fn(|m| g[m].l0);
         x.l = l;
         x.len = len;
-        x.inv_len = inv_len;
         x.n = l.scale(inv_len);
-        x.eps_n = (len - F::from_fn(|m| g[m].l0)) * F::from_fn(|m| g[m].inv_l0);
+        x.eps_n = (len - l0) * (one / l0);
     }
     // 2. Shear: carried with the frame, plus this step's increment.
     for ((x, g), hh) in groups
@@ -311,13 +310,13 @@ fn batch<L: BondLaw>(
     {
         let (l, n) = (x.l, x.n);
         let old = V::from_fn(|m| hh[m].branch);
-        // `inv_len` is `1/|old|`, as the last update computed it.
-        let n_old = old.scale(F::from_fn(|m| hh[m].inv_len));
+        // `1/|old|` is bitwise what the last update computed.
+        let n_old = old.scale(one / old.dot(&old).sqrt());
         let wsum = V::from_fn(|m| p.w[g[m].i as usize]) + V::from_fn(|m| p.w[g[m].j as usize]);
         let twist = half * wsum.dot(&n) * p.dt;
         let shear = carry_lanes(V::from_fn(|m| hh[m].shear), &n_old, &n, twist);
         let du = (l - old) - wsum.cross(&(l + old)).scale(p.quarter_dt);
-        let inv_l0 = F::from_fn(|m| g[m].inv_l0);
+        let inv_l0 = one / F::from_fn(|m| g[m].l0);
         x.shear = shear + (du - n.scale(n.dot(&du))).scale(inv_l0);
     }
     // 3. The law.
@@ -365,7 +364,6 @@ fn batch<L: BondLaw>(
             hh[m] = BondHist {
                 branch: l.lane(m),
                 shear: x.shear.lane(m),
-                inv_len: x.inv_len.0[m],
             };
             oo[m] = BondOut {
                 force: f.lane(m),

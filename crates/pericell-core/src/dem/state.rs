@@ -75,31 +75,37 @@ pub struct BondData {
     pub shear: Vec3,
 }
 
-/// Constant geometry of a bond, as the engine stores it (40 bytes; see
-/// [`BondData`] for the public form).
+/// Constant geometry of a bond, as the engine stores it (32 bytes; see
+/// [`BondData`] for the public form). Derived values such as `1/l0` are
+/// recomputed each step rather than stored: the bond pass is bound by
+/// arithmetic less than by memory traffic, and the recomputed value is
+/// bitwise the stored one.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct BondGeom {
     pub i: u32,
     pub j: u32,
     pub l0: f64,
     pub area: f64,
-    /// `1/l0`.
-    pub inv_l0: f64,
     /// Image shift `k` of `j`.
     pub shift: [i8; 3],
 }
 
 impl BondGeom {
-    /// Geometry with `inv_l0 = 1/l0`.
+    /// The geometry of a bond.
     pub fn new(i: u32, j: u32, l0: f64, area: f64, shift: [i8; 3]) -> Self {
         Self {
             i,
             j,
             l0,
             area,
-            inv_l0: 1.0 / l0,
             shift,
         }
+    }
+
+    /// `1/l0`.
+    #[inline(always)]
+    pub fn inv_l0(&self) -> f64 {
+        1.0 / self.l0
     }
 
     /// The shift as floats, exactly as [`BondData::shift`].
@@ -111,25 +117,19 @@ impl BondGeom {
 }
 
 /// Kinematic history of a bond, rewritten every step; kept apart from the
-/// constant [`BondGeom`] so only these 56 bytes are written back.
+/// constant [`BondGeom`] so only these 48 bytes are written back.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct BondHist {
     /// Branch vector at the last update.
     pub branch: Vec3,
     /// Elastic shear strain vector, carried with the bond frame.
     pub shear: Vec3,
-    /// `1/|branch|`, exactly as the bond pass computes it.
-    pub inv_len: f64,
 }
 
 impl BondHist {
-    /// History with the reciprocal length of `branch`.
+    /// The history of a bond.
     pub fn new(branch: Vec3, shear: Vec3) -> Self {
-        Self {
-            branch,
-            shear,
-            inv_len: 1.0 / branch.norm(),
-        }
+        Self { branch, shear }
     }
 }
 

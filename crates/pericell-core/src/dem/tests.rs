@@ -425,7 +425,12 @@ fn any_packing_order_gives_the_same_run() {
     let (ra, rb) = (ra.last().unwrap(), rb.last().unwrap());
     assert!(ra.counts.damaged > 0, "the run reached damage");
     assert_eq!(ra.counts, rb.counts);
-    assert!(rel(&ra.stress, &rb.stress) < 1e-9, "{} {}", ra.stress, rb.stress);
+    assert!(
+        rel(&ra.stress, &rb.stress) < 1e-9,
+        "{} {}",
+        ra.stress,
+        rb.stress
+    );
     let (ea, eb) = (ra.energies, rb.energies);
     assert!((ea.damage - eb.damage).abs() <= 1e-9 * ea.damage);
     // Bonds and forces in the given numbering: bond (i, j) of `net_q` is

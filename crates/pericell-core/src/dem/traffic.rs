@@ -66,7 +66,7 @@ mod tests {
         BondNetwork,
     };
 
-    /// The sizes behind the count: 40 + 2·56 + 2·24 + 48 B per bond in
+    /// The sizes behind the count: 32 + 2·48 + 2·24 + 48 B per bond in
     /// the bond pass, 8 + 2·48 B in the particle pass, 48 + 184 B per
     /// particle.
     #[test]
@@ -75,11 +75,10 @@ mod tests {
         let p = fcc(2, 2.0 * 2f64.sqrt() * r, r);
         let net = BondNetwork::build(&p, 1.1).unwrap();
         let law = crate::law::test_law();
-        let e: Engine<DamagePlasticLaw> =
-            Engine::new(&p, &net, law, DemParams::default()).unwrap();
+        let e: Engine<DamagePlasticLaw> = Engine::new(&p, &net, law, DemParams::default()).unwrap();
         let (nb, np) = (net.bonds.len() as u64, p.len() as u64);
         let t = e.traffic();
-        assert_eq!(t.bond_pass, nb * 248 + np * 48);
+        assert_eq!(t.bond_pass, nb * 224 + np * 48);
         assert_eq!(t.particle_pass, nb * 104 + np * 184);
         assert_eq!(t.total(), t.bond_pass + t.particle_pass);
     }

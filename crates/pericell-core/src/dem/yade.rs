@@ -57,13 +57,14 @@ pub(crate) fn bond_chunk_yade<L: BondLaw>(
         let l = p.h * (p.s[j] - p.s[i] + g.shift_vec());
         let d = l.norm();
         let n = l / d;
-        let eps_n = (d - g.l0) * g.inv_l0;
-        let n_old = hh.branch * hh.inv_len;
+        let inv_l0 = g.inv_l0();
+        let eps_n = (d - g.l0) * inv_l0;
+        let n_old = hh.branch * (1.0 / hh.branch.norm());
         let shear = carry_first_order(hh.shear, &n_old, &n, p.w[i] + p.w[j], p.dt);
         let k = BondKinematics::Yade;
         let scale = k.translation_scale(ri, rj, d);
         let du = (l - hh.branch) * scale - (p.w[i] * ri + p.w[j] * rj).cross(&n) * p.dt;
-        let mut shear = shear + (du - n * n.dot(&du)) * g.inv_l0;
+        let mut shear = shear + (du - n * n.dot(&du)) * inv_l0;
         let r = p.law.update_prepared(&prep, st, eps_n, &mut shear);
         let f = (n * r.normal + r.shear) * g.area;
         let (mi, mj) = k.torque_levers(ri, rj, d, g.l0);
@@ -73,11 +74,7 @@ pub(crate) fn bond_chunk_yade<L: BondLaw>(
             torque: nf * mi,
         };
         *tj = nf * mj;
-        *hh = BondHist {
-            branch: l,
-            shear,
-            inv_len: 1.0 / d,
-        };
+        *hh = BondHist { branch: l, shear };
         add_bond(&mut sum, &f, &l, g.area * g.l0, &r);
         let om = p.law.damage(st);
         intact += u64::from(om <= 0.0);
