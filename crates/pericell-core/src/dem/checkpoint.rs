@@ -114,13 +114,19 @@ impl<L: BondLaw> Engine<L> {
             )
         })?;
         drop(c.bonds);
+        let adjacency =
+            Adjacency::from_ends(n, bonds.iter().map(|b| (b.i, b.j))).ok_or_else(|| {
+                CoreError::InvalidCheckpoint(
+                    "bonds are not sorted by their first particle; the file is corrupt".into(),
+                )
+            })?;
         let mut particles = c.particles;
         particles.set_density(c.params.density);
         Ok(Self {
             law: c.law,
             params: c.params,
             cell: c.cell,
-            adjacency: Adjacency::from_ends(n, bonds.iter().map(|b| (b.i, b.j))),
+            adjacency,
             numbering: c.numbering,
             scratch: Scratch {
                 bond_out: vec![BondOut::default(); bonds.len()],

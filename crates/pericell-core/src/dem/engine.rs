@@ -291,7 +291,8 @@ impl<L: BondLaw> Engine<L> {
             law,
             params,
             cell: CellMotion::new(h),
-            adjacency: Adjacency::from_ends(n, bonds.iter().map(|b| (b.i, b.j))),
+            adjacency: Adjacency::from_ends(n, bonds.iter().map(|b| (b.i, b.j)))
+                .expect("the numbering sorts bonds by their first end"),
             numbering,
             states,
             scratch: Scratch {

@@ -102,26 +102,23 @@ fn particle_chunk_portable(c: ParticleChunk<'_>, g: &Gather<'_>) -> ParticlePart
     };
     for k in 0..c.s.len() {
         let pid = c.first + k;
-        let (a, m, b) = (
-            adj.start[pid] as usize,
-            adj.split[pid] as usize,
-            adj.start[pid + 1] as usize,
-        );
+        let mine = &out[adj.own[pid] as usize..adj.own[pid + 1] as usize];
+        let others = &adj.entries[adj.other[pid] as usize..adj.other[pid + 1] as usize];
         // Force and torque summed together: six lanes per bond.
-        let sum = |list: &[u32]| {
-            let mut acc = [0.0; 6];
-            for &e in list {
-                let x = out[e as usize].as_array();
-                for c in 0..6 {
-                    acc[c] += x[c];
-                }
+        let add = |mut acc: [f64; 6], x: &BondOut| {
+            let x = x.as_array();
+            for c in 0..6 {
+                acc[c] += x[c];
             }
             acc
         };
-        let (own, other) = (sum(&adj.entries[a..m]), sum(&adj.entries[m..b]));
+        let own = mine.iter().fold([0.0; 6], add);
+        let other = others
+            .iter()
+            .fold([0.0; 6], |acc, &e| add(acc, &out[e as usize]));
         let f = Vec3::from_fn(|c, _| own[c] - other[c]);
         let t_other = match g.torque_j {
-            Some(tj) => sum_torques_j(&adj.entries[m..b], tj),
+            Some(tj) => sum_torques_j(others, tj),
             None => Vec3::from_fn(|c, _| other[c + 3]),
         };
         let t = Vec3::from_fn(|c, _| own[c + 3] + t_other[c]);
@@ -162,11 +159,15 @@ mod tests {
         let mut rng = RandomStream::new(5, Stream::Perturbation);
         let mut u = |a: f64| rng.uniform_in(-a, a);
         let n = 50;
-        let ends: Vec<(u32, u32)> = (0..180u32)
+        let mut ends: Vec<(u32, u32)> = (0..180u32)
             .map(|k| (k % 50, (k * 7 + 1 + k / 50) % 50))
             .filter(|(i, j)| i != j)
             .collect();
-        let adj = Adjacency::from_ends(n, ends.iter().copied());
+        ends.sort_by_key(|e| e.0);
+        let adj = Adjacency::from_ends(n, ends.iter().copied()).unwrap();
+        let mut unsorted = ends.clone();
+        unsorted.swap(0, 100);
+        assert_eq!(Adjacency::from_ends(n, unsorted.into_iter()), None);
         let out: Vec<BondOut> = ends
             .iter()
             .map(|_| BondOut {

@@ -171,6 +171,7 @@ struct Group {
     l: V,
     n: V,
     len: F,
+    inv_l0: F,
     eps_n: F,
     shear: V,
     normal: F,
@@ -300,7 +301,8 @@ fn batch<L: BondLaw>(
         x.l = l;
         x.len = len;
         x.n = l.scale(inv_len);
-        x.eps_n = (len - l0) * (one / l0);
+        x.inv_l0 = one / l0;
+        x.eps_n = (len - l0) * x.inv_l0;
     }
     // 2. Shear: carried with the frame, plus this step's increment.
     for ((x, g), hh) in groups
@@ -316,8 +318,7 @@ fn batch<L: BondLaw>(
         let twist = half * wsum.dot(&n) * p.dt;
         let shear = carry_lanes(V::from_fn(|m| hh[m].shear), &n_old, &n, twist);
         let du = (l - old) - wsum.cross(&(l + old)).scale(p.quarter_dt);
-        let inv_l0 = one / F::from_fn(|m| g[m].l0);
-        x.shear = shear + (du - n.scale(n.dot(&du))).scale(inv_l0);
+        x.shear = shear + (du - n.scale(n.dot(&du))).scale(x.inv_l0);
     }
     // 3. The law.
     for (x, st) in groups.iter_mut().zip(sb.chunks_exact_mut(LANES)) {

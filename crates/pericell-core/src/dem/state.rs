@@ -169,54 +169,56 @@ pub(crate) fn join_bonds(geom: &[BondGeom], hist: &[BondHist]) -> Vec<BondData> 
         .collect()
 }
 
-/// Per-particle lists of bonds in a fixed order (CSR). Particle `p` is
-/// the `i` of the bonds `entries[start[p]..split[p]]` and the `j` of
-/// `entries[split[p]..start[p+1]]`, each list in ascending bond order, so
-/// the gather adds the first list's forces and subtracts the second's
-/// without a per-entry sign.
+/// Per-particle lists of bonds in a fixed order. The bonds are sorted by
+/// their first particle `i`, so particle `p` is the `i` of the contiguous
+/// bonds `own[p]..own[p+1]`; it is the `j` of the bonds
+/// `entries[other[p]..other[p+1]]` (CSR, ascending bond order). The gather
+/// adds the first run's forces and subtracts the second's without a
+/// per-entry sign, and reads its own bonds' forces as one stream.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Adjacency {
-    /// `start[p]..start[p+1]` indexes `entries`.
-    pub start: Vec<u32>,
-    /// End of particle `p`'s `i`-side bonds.
-    pub split: Vec<u32>,
-    /// Bond indices.
+    /// `own[p]..own[p+1]`: the bonds whose `i` is `p`.
+    pub own: Vec<u32>,
+    /// `other[p]..other[p+1]` indexes `entries`.
+    pub other: Vec<u32>,
+    /// Bonds by their `j`.
     pub entries: Vec<u32>,
 }
 
 impl Adjacency {
-    /// Builds the lists from the bonds' ends `(i, j)`.
-    pub(crate) fn from_ends<I>(particles: usize, ends: I) -> Self
+    /// Builds the lists from the bonds' ends `(i, j)`; `None` when the
+    /// bonds are not sorted by `i` or an end is out of range.
+    pub(crate) fn from_ends<I>(particles: usize, ends: I) -> Option<Self>
     where
         I: Iterator<Item = (u32, u32)> + Clone,
     {
-        let mut own = vec![0u32; particles];
-        let mut other = vec![0u32; particles];
-        let mut nb = 0usize;
+        let mut own = vec![0u32; particles + 1];
+        let mut other = vec![0u32; particles + 1];
+        let (mut nb, mut last) = (0u32, 0u32);
         for (i, j) in ends.clone() {
-            own[i as usize] += 1;
-            other[j as usize] += 1;
+            if i < last || i as usize >= particles || j as usize >= particles {
+                return None;
+            }
+            last = i;
+            own[i as usize + 1] += 1;
+            other[j as usize + 1] += 1;
             nb += 1;
         }
-        let mut start = vec![0u32; particles + 1];
-        let mut split = vec![0u32; particles];
         for p in 0..particles {
-            split[p] = start[p] + own[p];
-            start[p + 1] = split[p] + other[p];
+            own[p + 1] += own[p];
+            other[p + 1] += other[p];
         }
-        let (mut fill_i, mut fill_j) = (start[..particles].to_vec(), split.clone());
-        let mut entries = vec![0u32; 2 * nb];
-        for (k, (i, j)) in ends.enumerate() {
-            entries[fill_i[i as usize] as usize] = k as u32;
-            fill_i[i as usize] += 1;
-            entries[fill_j[j as usize] as usize] = k as u32;
-            fill_j[j as usize] += 1;
+        let mut fill = other[..particles].to_vec();
+        let mut entries = vec![0u32; nb as usize];
+        for (k, (_, j)) in ends.enumerate() {
+            entries[fill[j as usize] as usize] = k as u32;
+            fill[j as usize] += 1;
         }
-        Self {
-            start,
-            split,
+        Some(Self {
+            own,
+            other,
             entries,
-        }
+        })
     }
 }
 

@@ -45,10 +45,11 @@ impl<L: BondLaw> Engine<L> {
         // s and ω gathered; with YADE's kinematics also the radii and the
         // j-end torques.
         let bond_pass = nb * (per_bond as u64 + yade * v3) + np * (2 * v3 + yade * 8);
-        // start, split; s, v, ω read and written; kick, mass, inertia.
+        // own, other; s, v, ω read and written; kick, mass, inertia.
         let per_particle = 8 + 6 * v3 + 16 + 16;
-        // Two adjacency entries and two gathers of the outputs per bond.
-        let per_bond_gather = 8 + 2 * size_of::<BondOut>() as u64 + yade * v3;
+        // One adjacency entry (the `j` side) and two gathers of the
+        // outputs per bond.
+        let per_bond_gather = 4 + 2 * size_of::<BondOut>() as u64 + yade * v3;
         let particle_pass = np * per_particle + nb * per_bond_gather;
         Traffic {
             bond_pass,
@@ -67,7 +68,7 @@ mod tests {
     };
 
     /// The sizes behind the count: 32 + 2·48 + 2·24 + 48 B per bond in
-    /// the bond pass, 8 + 2·48 B in the particle pass, 48 + 184 B per
+    /// the bond pass, 4 + 2·48 B in the particle pass, 48 + 184 B per
     /// particle.
     #[test]
     fn traffic_counts_the_arrays_the_passes_touch() {
@@ -79,7 +80,7 @@ mod tests {
         let (nb, np) = (net.bonds.len() as u64, p.len() as u64);
         let t = e.traffic();
         assert_eq!(t.bond_pass, nb * 224 + np * 48);
-        assert_eq!(t.particle_pass, nb * 104 + np * 184);
+        assert_eq!(t.particle_pass, nb * 100 + np * 184);
         assert_eq!(t.total(), t.bond_pass + t.particle_pass);
     }
 }
