@@ -147,22 +147,23 @@ impl Numbering {
     }
 
     /// Per-particle values in the packing's order from the internal.
-    pub fn particles_out<T: Copy + Default>(&self, internal: &[T]) -> Vec<T> {
-        let mut out = vec![T::default(); internal.len()];
-        for (x, &p) in internal.iter().zip(&self.order) {
-            out[p as usize] = *x;
-        }
-        out
+    pub fn particles_out<T: Copy>(&self, internal: &[T]) -> Vec<T> {
+        scatter(internal, &self.order)
     }
 
     /// Per-bond values in the network's order from the internal.
     pub fn bonds_out<T: Copy>(&self, internal: &[T]) -> Vec<T> {
-        let mut out: Vec<T> = internal.to_vec();
-        for (x, &b) in internal.iter().zip(&self.bond_order) {
-            out[b as usize] = *x;
-        }
-        out
+        scatter(internal, &self.bond_order)
     }
+}
+
+/// `out[to[k]] = internal[k]`, `to` a permutation.
+fn scatter<T: Copy>(internal: &[T], to: &[u32]) -> Vec<T> {
+    let mut out = internal.to_vec();
+    for (x, &k) in internal.iter().zip(to) {
+        out[k as usize] = *x;
+    }
+    out
 }
 
 #[cfg(test)]
