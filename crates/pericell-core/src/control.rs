@@ -214,21 +214,31 @@ pub struct ControlParams {
     /// ratio of one step, far above any material's before the peak and
     /// wide enough for the lateral dilation after it. Default 50.
     pub cap_ratio: f64,
-    /// Rate control of the drive after the peak: when the kinetic energy
-    /// exceeds this fraction of the elastic energy stored at the peak the
-    /// drive slows, holds at 1.5 times the fraction and then reverses, so
-    /// that a snapping response (a crack that would run dynamically) is
-    /// followed near equilibrium, snap-back included; the post-peak stop
-    /// only counts states with the drive at full speed. 0 switches it off.
-    /// Default: the law family's, 0 for both (`yade-cpm` follows the
-    /// post-peak dynamically as YADE does; with pericell's laws, 1.5e-5
-    /// keeps the bundled tension's damping share at 1.9 %, but the
-    /// snap-back paths it follows make the fracture energy of the bundled
-    /// calibration scatter three times as much between packings).
+    /// Rate control of the drive after the peak by the kinetic energy: when
+    /// it exceeds this fraction of the elastic energy stored at the peak
+    /// the drive slows, holds at 1.5 times the fraction and then reverses.
+    /// 0 switches it off. Default: the law family's, 0 for both (the
+    /// kinetic energy lags the crack: after a snap it stays high while the
+    /// released energy rings down, and the drive may unload the whole
+    /// cell; `dissipation_limit` reads the crack directly).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub kinetic_limit: Option<f64>,
+    /// Rate control of the drive after the peak by the dissipation rate β:
+    /// the damage and slip work of a step may be β D_p/n_p, with D_p the
+    /// work dissipated up to the peak and n_p the nominal steps to it (the
+    /// mean rate at which the material damaged while it hardened); above
+    /// that the drive slows, holds at 1.5 times and reverses, so that a
+    /// snapping response (a crack that would run dynamically) is followed
+    /// near equilibrium, snap-back included; the post-peak stop only
+    /// counts states on the response's branch. 0 switches it off. Default:
+    /// the law family's, 1.5 for pericell's laws (the bundled tension:
+    /// damping share 18 % → 1.4 % in 1.7 times the steps), 0 for
+    /// `yade-cpm` (YADE follows the post-peak dynamically).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dissipation_limit: Option<f64>,
     /// The fastest reversal of the drive, as a multiple of its nominal rate
-    /// (≥ 0). Default 10.
+    /// (≥ 0). Default 2 (a faster reversal shakes the cell: the stress-controlled
+    /// components lag and the stress can overshoot to a spurious peak).
     pub reverse_ratio: f64,
 }
 
@@ -236,55 +246,109 @@ pub struct ControlParams {
 /// after it, whatever `kinetic_limit` says.
 pub const STEADY_KINETIC_FACTOR: f64 = 1.5;
 
-/// The drive's rate control after the peak ([`ControlParams::kinetic_limit`]).
+/// The dissipation before the peak that the budget of the rate control
+/// assumes at least, as a share of the stored energy there (a law that
+/// barely damages before its peak would otherwise stall the drive).
+pub const LEAST_DISSIPATION_SHARE: f64 = 0.05;
+
+/// Share of the newest step in the smoothed dissipation rate (the damage of
+/// single bonds makes the step-by-step rate jumpy).
+const DISSIPATION_SMOOTHING: f64 = 0.3;
+
+/// The drive's rate control after the peak ([`ControlParams::kinetic_limit`],
+/// [`ControlParams::dissipation_limit`]).
 ///
-/// With K the kinetic energy, K_p and U_p the kinetic and stored energy at
-/// the peak and f the last factor, the excess kinetic energy
-/// K_x = K − f² K_p discounts what the drive's own speed keeps moving
-/// (loading at f times the nominal rate keeps about f² K_p; without the
-/// discount a fast reversal would hold itself above the limit and unload
-/// the whole cell). Against the limit L = max(κ U_p, 1.5 K_p) the factor on
-/// the nominal progress is
+/// Each indicator x against its limit gives a factor on the nominal
+/// progress, 1 − 2 (x − 1): full speed up to the limit, hold at 1.5 times,
+/// reversal beyond; the smaller factor, clamped to [−reverse_ratio, 1],
+/// drives the next step.
 ///
-/// f = clamp(1 − 2 (K_x/L − 1), −reverse_ratio, 1):
+/// *Dissipation*: x = Ḋ/(β D_p/n_p), with Ḋ the damage and slip work per
+/// step (smoothed over a few steps), D_p the work dissipated up to the peak
+/// (at least 0.05 U_p, the stored energy there) and n_p the nominal steps
+/// to it. A crack that runs shows here at once and stops showing as soon as
+/// it arrests, so the drive unloads only as much as the crack needs; the
+/// budget scales with the nominal rate, so a slower run follows the branch
+/// more closely. Scaled by the hardening's own damage rate, one β fits
+/// tension (where the crack snaps at 10–20 times that rate) and
+/// compression (where the softening creeps at 1–10 times).
 ///
-/// full speed below L, hold at 1.5 L, reversal beyond.
+/// *Kinetic energy*: x = K_x/L, with K the kinetic energy, K_p the kinetic
+/// energy at the peak and f the last factor; K_x = K − f² K_p discounts what
+/// the drive's own speed keeps moving (loading at f times the nominal rate
+/// keeps about f² K_p), and L = max(κ U_p, 1.5 K_p).
 #[derive(Debug, Clone)]
 pub struct RateControl {
     kappa: f64,
+    beta: f64,
     reverse: f64,
     limit: f64,
     steady: f64,
     last: f64,
+    budget: f64,
+    dissipated: f64,
+    rate: f64,
 }
 
 impl RateControl {
-    /// Rate control with `kappa` (the effective `kinetic_limit`; 0: off).
-    pub fn new(params: &ControlParams, kappa: f64) -> Self {
+    /// Rate control with the effective `kinetic_limit` κ and
+    /// `dissipation_limit` β (0: that indicator off).
+    pub fn new(params: &ControlParams, kappa: f64, beta: f64) -> Self {
         Self {
             kappa,
+            beta,
             reverse: params.reverse_ratio,
             limit: 0.0,
             steady: 0.0,
             last: 1.0,
+            budget: 0.0,
+            dissipated: 0.0,
+            rate: 0.0,
         }
     }
 
-    /// Records the energies at a new peak of the driving stress.
-    pub fn at_peak(&mut self, stored: f64, kinetic: f64) {
+    /// Records the cumulative dissipated energy after a step.
+    pub fn observe(&mut self, dissipated: f64) {
+        let step = dissipated - self.dissipated;
+        self.dissipated = dissipated;
+        self.rate += DISSIPATION_SMOOTHING * (step - self.rate);
+    }
+
+    /// Records the energies at a new peak of the driving stress, reached
+    /// after `steps` of the nominal drive (the dissipation up to it is the
+    /// last one observed).
+    pub fn at_peak(&mut self, stored: f64, kinetic: f64, steps: f64) {
         self.limit = (self.kappa * stored).max(STEADY_KINETIC_FACTOR * kinetic);
         self.steady = kinetic;
         self.last = 1.0;
+        let before = self.dissipated.max(LEAST_DISSIPATION_SHARE * stored);
+        self.budget = self.beta * before / steps.max(1.0);
+    }
+
+    /// Whether the state after a step driven at `factor` is on the
+    /// response's own branch, as the post-peak stop needs: the drive at
+    /// full speed, or the dissipation at its budget — the crack then grows
+    /// at the pace the control set, also while a snap-back reverses the
+    /// drive (the cell is near equilibrium). A slowed drive without that
+    /// (a dynamic event the kinetic energy shows, or an elastic unloading
+    /// after an overshoot) is not.
+    pub fn on_branch(&self, factor: f64) -> bool {
+        factor >= 1.0 || (self.beta > 0.0 && self.budget > 0.0 && self.rate >= self.budget)
     }
 
     /// The factor on the drive's nominal progress for the next step, from
-    /// the kinetic energy now; 1 when off or before a peak.
+    /// the kinetic energy now and the dissipation rate observed; 1 when
+    /// both are off or before a peak.
     pub fn factor(&mut self, kinetic: f64) -> f64 {
-        if !(self.kappa > 0.0 && self.limit > 0.0) {
-            return 1.0;
+        let mut f: f64 = 1.0;
+        if self.kappa > 0.0 && self.limit > 0.0 {
+            let excess = (kinetic - self.last * self.last * self.steady).max(0.0);
+            f = f.min(1.0 - 2.0 * (excess / self.limit - 1.0));
         }
-        let excess = (kinetic - self.last * self.last * self.steady).max(0.0);
-        let f = (1.0 - 2.0 * (excess / self.limit - 1.0)).clamp(-self.reverse, 1.0);
+        if self.beta > 0.0 && self.budget > 0.0 {
+            f = f.min(1.0 - 2.0 * (self.rate / self.budget - 1.0));
+        }
+        let f = f.clamp(-self.reverse, 1.0);
         self.last = f;
         f
     }
@@ -304,7 +368,8 @@ impl Default for ControlParams {
             window: 5,
             cap_ratio: 50.0,
             kinetic_limit: None,
-            reverse_ratio: 10.0,
+            dissipation_limit: None,
+            reverse_ratio: 2.0,
         }
     }
 }
@@ -328,6 +393,9 @@ pub struct MixedControl {
     /// Per component, the last increment.
     #[serde(default)]
     last: [f64; 6],
+    /// Whether the tangent estimate is held (the drive's rate controlled).
+    #[serde(default)]
+    held: bool,
 }
 
 /// The smallest share of the cap a chattering component keeps.
@@ -353,6 +421,7 @@ impl MixedControl {
             nominal_step: None,
             trust: full_trust(),
             last: [0.0; 6],
+            held: false,
         }
     }
 
@@ -360,6 +429,12 @@ impl MixedControl {
     /// increments refers to it when the caller slows or reverses the drive.
     pub fn set_nominal_step(&mut self, dt: f64) {
         self.nominal_step = Some(dt);
+    }
+
+    /// Holds the tangent estimate (no secant updates) while `held`: the
+    /// caller's rate control slows, holds or reverses the drive.
+    pub fn hold_estimate(&mut self, held: bool) {
+        self.held = held;
     }
 
     /// The path.
@@ -399,7 +474,13 @@ impl MixedControl {
         stress: &[f64; 6],
     ) -> [f64; 6] {
         let (a, b) = self.components(strain, stress);
-        self.secant_update(&a, &b);
+        let nominal = self.nominal_step.unwrap_or(t_next - t).abs();
+        let drive_nominal = self.nominal_drive(t, nominal);
+        if self.held {
+            self.window_start = Some((a, b));
+        } else {
+            self.secant_update(&a, &b);
+        }
         let mut da = Vector6::zeros();
         let mut p_idx = Vec::with_capacity(6);
         let mut s_idx = Vec::with_capacity(6);
@@ -439,15 +520,10 @@ impl MixedControl {
             };
             // The cap scales with the nominal drive, so that a held or
             // reversed drive does not freeze the stress-controlled components.
-            let nominal = self.nominal_step.unwrap_or(t_next - t).abs();
             let drive = p_idx
                 .iter()
-                .map(|&p| {
-                    let (now, _) = self.target(p, t);
-                    let (next, _) = self.target(p, t + nominal);
-                    da[p].abs().max((next - now).abs())
-                })
-                .fold(0.0, f64::max);
+                .map(|&p| da[p].abs())
+                .fold(drive_nominal, f64::max);
             let cap = if drive > 0.0 {
                 self.params.cap_ratio * drive
             } else {
@@ -479,7 +555,23 @@ impl MixedControl {
         step
     }
 
+    /// The largest change of a strain-controlled component over a progress
+    /// step `nominal` from `t` (0 when no component is strain-controlled).
+    fn nominal_drive(&self, t: f64, nominal: f64) -> f64 {
+        (0..6)
+            .filter_map(|p| match self.target(p, t) {
+                (now, true) => Some((self.target(p, t + nominal).0 - now).abs()),
+                _ => None,
+            })
+            .fold(0.0, f64::max)
+    }
+
     /// Broyden update of `K` from the secant response over the last window.
+    ///
+    /// While the drive's rate is controlled (slowed, held or reversed in
+    /// a snap) the window restarts instead: the response then mixes
+    /// unloading and crack growth at once, and its secant would corrupt
+    /// the lateral block of the estimate (the components then chatter).
     fn secant_update(&mut self, a: &Vector6<f64>, b: &Vector6<f64>) {
         match self.window_start {
             None => self.window_start = Some((*a, *b)),
@@ -650,5 +742,44 @@ mod tests {
         assert_eq!(Ramp::linear(3.0).at(0.5), 1.5);
         assert_eq!(Ramp::linear(3.0).at(2.0), 3.0);
         assert_eq!(Ramp::constant(4.0).at(9.0), 4.0);
+    }
+
+    #[test]
+    fn the_dissipation_rate_slows_holds_and_reverses_the_drive() {
+        let params = ControlParams::default();
+        let mut rc = RateControl::new(&params, 0.0, 2.0);
+        // Before a peak the drive runs at full speed, whatever dissipates.
+        rc.observe(1.0);
+        assert_eq!(rc.factor(0.0), 1.0);
+        // Peak after 100 nominal steps with 1.0 dissipated: budget 2/100.
+        rc.at_peak(10.0, 0.0, 100.0);
+        let mut feed = |rate: f64, steps: usize| {
+            for _ in 0..steps {
+                let d = rc.dissipated + rate;
+                rc.observe(d);
+            }
+            (rc.factor(0.0), rc.on_branch(rc.last))
+        };
+        let (f, on) = feed(0.01, 200);
+        assert!(
+            (f - 1.0).abs() < 1e-12 && on,
+            "below the budget: full speed"
+        );
+        let (f, on) = feed(0.03, 200);
+        assert!(f.abs() < 1e-9 && on, "hold at 1.5 times the budget: {f}");
+        let (f, _) = feed(0.04, 200);
+        assert!((f + 1.0).abs() < 1e-9, "reverse beyond: {f}");
+        let (f, _) = feed(1.0, 200);
+        assert_eq!(f, -params.reverse_ratio, "the fastest reversal");
+        let (f, on) = feed(0.0, 200);
+        assert!(f == 1.0 && on, "an elastic reload runs at full speed");
+        // A slowed drive without dissipation at the budget is off the branch.
+        let (f, on) = feed(0.015, 200);
+        assert!(f == 1.0 && on);
+        assert!(!rc.on_branch(0.5));
+        // A peak with (almost) no damage before it keeps a budget.
+        let mut brittle = RateControl::new(&params, 0.0, 1.0);
+        brittle.at_peak(10.0, 0.0, 100.0);
+        assert!((brittle.budget - LEAST_DISSIPATION_SHARE * 10.0 / 100.0).abs() < 1e-15);
     }
 }

@@ -160,60 +160,68 @@ fn uniaxial_compression_keeps_lateral_stresses_below_one_percent_after_the_peak(
         "{}",
         s.max_lateral_after_peak
     );
-    assert!(s.snap_back.is_none(), "no rate control by default");
+    // The softening branch snaps back near 75 % of the peak; the default
+    // rate control follows it (the strain turns back).
+    let sb = s.snap_back.expect("a snap-back recorded");
+    assert!(sb.min_strain < sb.strain, "{sb:?}");
 }
 
 #[test]
 fn the_rate_control_follows_the_tension_snap_with_little_damping() {
     // Without it the crack runs dynamically and the damping takes 18 % of
-    // the post-peak dissipation; the rate control (reversing the drive
-    // while the kinetic energy is above 1.5e-5 of the energy stored at the
-    // peak) follows the snap-back near equilibrium, in under twice the
-    // steps.
+    // the post-peak dissipation; the default rate control (the damage and
+    // slip work per step held near half the rate at which the drive stored
+    // the peak's energy) follows the snap-back near equilibrium, in under
+    // twice the steps. The kinetic-energy control (opt-in) does too.
     let base = format!(
         "version = 1\n[packing]\nfile = \"{}\"\n[loading]\nfinal_strain = 1e-3\n\
          stop_fraction = 0.2\n[output]\nvtk = false\nplot = false\n",
         bundled()
     );
-    let free = run("snap-free", &base);
-    let held = run(
-        "snap-held",
-        &format!("{base}[control]\nkinetic_limit = 1.5e-5\n"),
+    let free = run(
+        "snap-free",
+        &format!("{base}[control]\ndissipation_limit = 0\n"),
     );
-    let (d_free, d_held) = (
-        free.damping_share_after_peak.unwrap(),
-        held.damping_share_after_peak.unwrap(),
+    let held = run("snap-held", &base);
+    let kinetic = run(
+        "snap-kinetic",
+        &format!("{base}[control]\ndissipation_limit = 0\nkinetic_limit = 1.5e-5\n"),
     );
-    assert!(d_free > 0.1, "{d_free}");
-    assert!(d_held < 0.02, "{d_held}");
-    assert!(
-        held.steps <= 2 * free.steps,
-        "{} vs {}",
-        held.steps,
-        free.steps
-    );
-    assert!(held.peak_kinetic_ratio < 0.1 * free.peak_kinetic_ratio);
-    assert_eq!(
-        held.peak_stress, free.peak_stress,
-        "the same run up to the peak"
-    );
-    let sb = held.snap_back.expect("a snap-back recorded");
-    assert!(sb.min_strain < sb.strain && sb.stress > 0.9 * held.peak_stress);
+    let share = |s: &RunSummary| s.damping_share_after_peak.unwrap();
+    assert!(share(&free) > 0.1, "{}", share(&free));
+    assert!(share(&held) < 0.02, "{}", share(&held));
+    assert!(share(&kinetic) < 0.025, "{}", share(&kinetic));
+    for s in [&held, &kinetic] {
+        assert!(s.steps <= 2 * free.steps, "{} vs {}", s.steps, free.steps);
+        assert!(s.peak_kinetic_ratio < 0.1 * free.peak_kinetic_ratio);
+        assert_eq!(
+            s.peak_stress, free.peak_stress,
+            "the same run up to the peak"
+        );
+        let sb = s.snap_back.expect("a snap-back recorded");
+        assert!(sb.min_strain < sb.strain && sb.stress > 0.9 * s.peak_stress);
+        assert!(
+            s.max_lateral_after_peak < 0.01,
+            "{}",
+            s.max_lateral_after_peak
+        );
+    }
     assert!(free.snap_back.is_none());
 }
 
 #[test]
-fn with_rate_control_the_softening_energies_converge_with_the_rate() {
-    // The bundled tension with the rate control at 2·10⁷ and 10⁸ steps per
-    // unit strain: peak within 1 %, dissipated energy and strain at 20 %
-    // post-peak within 3 % (without it the dissipated energy differs by 4 %).
+fn with_the_rate_control_the_softening_energies_converge_with_the_rate() {
+    // The bundled tension at the default 2·10⁷ and at 10⁸ steps per unit
+    // strain: peak within 1 %, dissipated energy and strain at 20 %
+    // post-peak within 3 % (without the control the dissipated energy
+    // differs by 4 %, the strain by 6 %).
     let run_at = |rate: &str| {
         run(
             &format!("rc-rate{rate}"),
             &format!(
                 "version = 1\n[packing]\nfile = \"{}\"\n[loading]\nfinal_strain = 1e-3\n\
-                 stop_fraction = 0.2\nsteps_per_unit_strain = {rate}\n[control]\n\
-                 kinetic_limit = 1.5e-5\n[output]\nvtk = false\nplot = false\n",
+                 stop_fraction = 0.2\nsteps_per_unit_strain = {rate}\n\
+                 [output]\nvtk = false\nplot = false\n",
                 bundled()
             ),
         )

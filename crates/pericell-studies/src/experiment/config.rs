@@ -547,6 +547,16 @@ impl Checker<'_> {
                 "must be ≥ 0 (0 switches the rate control off)",
             ));
         }
+        if let Some(k) = c
+            .dissipation_limit
+            .filter(|k| !(k.is_finite() && *k >= 0.0))
+        {
+            return Err(self.bad(
+                "control.dissipation_limit",
+                k,
+                "must be ≥ 0 (0 switches the rate control off)",
+            ));
+        }
         if !(c.reverse_ratio.is_finite() && c.reverse_ratio >= 0.0) {
             return Err(self.bad("control.reverse_ratio", c.reverse_ratio, "must be ≥ 0"));
         }

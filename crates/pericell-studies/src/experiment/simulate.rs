@@ -296,23 +296,28 @@ fn simulate<L: BondLaw>(
     let (mut energies, mut past_peak) = ((0.0, 0.0), false);
     // Its limit comes from the energies at the peak: the current stored
     // energy falls as the cell unloads, which would make it ever stricter.
-    let mut rate = RateControl::new(&cfg.control, kinetic_limit);
+    let dissipation_limit = cfg
+        .control
+        .dissipation_limit
+        .unwrap_or(cfg.model.law.engine_defaults().dissipation_limit);
+    let mut rate = RateControl::new(&cfg.control, kinetic_limit, dissipation_limit);
     let (rep, stop) = loop {
         let factor = if past_peak {
             rate.factor(energies.0)
         } else {
             1.0
         };
-        // Under rate control, a state counts for the post-peak stop only
-        // when the drive runs at full speed (the kinetic energy is below
-        // its limit): a stress passing through the stop during a dynamic
-        // event or an unloading is not an equilibrium.
-        let settled = factor >= 1.0;
+        ctrl.hold_estimate(factor < 1.0);
         let dt = dt_progress * factor;
         let de = ctrl.increment(t, t + dt, &strain, &stress);
         let rep = engine.step(&voigt_to_strain(&de))?;
         t += dt;
         energies = (rep.energies.kinetic, rep.energies.stored);
+        rate.observe(rep.energies.damage + rep.energies.plastic);
+        // Under rate control, a state counts for the post-peak stop only on
+        // the response's branch: a stress passing through the stop during a
+        // dynamic event or an unloading is not an equilibrium.
+        let settled = rate.on_branch(factor);
         strain = strain_to_voigt(&rep.strain_after);
         stress = rep.stress_voigt;
         let (a, b) = ctrl.components(&strain, &stress);
@@ -323,7 +328,7 @@ fn simulate<L: BondLaw>(
             .fold(0.0, f64::max);
         let (raised, post_peak) = stats.update(drive_strain, drive_stress, lateral);
         if raised {
-            rate.at_peak(energies.1, energies.0);
+            rate.at_peak(energies.1, energies.0, t / dt_progress);
         }
         past_peak = post_peak;
         stats.energies(&rep.energies, raised, post_peak);

@@ -66,19 +66,23 @@ pub struct EngineDefaults {
     /// `[control] kinetic_limit`: the drive's rate control after the peak
     /// (0: none).
     pub kinetic_limit: f64,
+    /// `[control] dissipation_limit`: the drive's rate control after the
+    /// peak by the dissipation rate (0: none).
+    pub dissipation_limit: f64,
 }
 
 impl EngineDefaults {
     /// pericell's: strong damping for quasi-static runs, half the stability
-    /// limit, no rate control of the drive after the peak (with it, the
-    /// seeds' fracture energies of the bundled calibration scatter three
-    /// times as much; see `ControlParams::kinetic_limit`).
+    /// limit, the drive's rate control by the dissipation rate after the
+    /// peak (see `ControlParams::dissipation_limit`), none by the kinetic
+    /// energy.
     pub const PERICELL: Self = Self {
         damping: 0.8,
         damping_sign: DampingSign::HalfStep,
         timestep: TimestepRule::Stable,
         safety: 0.5,
         kinetic_limit: 0.0,
+        dissipation_limit: 1.5,
     };
 }
 

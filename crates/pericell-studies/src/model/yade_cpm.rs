@@ -123,6 +123,7 @@ impl LawFamily for YadeCpm {
         safety: 0.4,
         // YADE follows the post-peak dynamically: no rate control.
         kinetic_limit: 0.0,
+        dissipation_limit: 0.0,
     };
     const CALIBRATED: &'static [&'static str] = &[
         "young",
