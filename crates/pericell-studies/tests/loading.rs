@@ -160,7 +160,7 @@ fn uniaxial_compression_keeps_lateral_stresses_below_one_percent_after_the_peak(
         "{}",
         s.max_lateral_after_peak
     );
-    // The softening branch snaps back near 75 % of the peak; the default
+    // The softening branch snaps back at about 95 % of the peak; the default
     // rate control follows it (the strain turns back).
     let sb = s.snap_back.expect("a snap-back recorded");
     assert!(sb.min_strain < sb.strain, "{sb:?}");
