@@ -540,22 +540,14 @@ impl Checker<'_> {
         if !(c.cap_ratio.is_finite() && c.cap_ratio > 0.0) {
             return Err(self.bad("control.cap_ratio", c.cap_ratio, "must be positive"));
         }
-        if let Some(k) = c.kinetic_limit.filter(|k| !(k.is_finite() && *k >= 0.0)) {
-            return Err(self.bad(
-                "control.kinetic_limit",
-                k,
-                "must be ≥ 0 (0 switches the rate control off)",
-            ));
-        }
-        if let Some(k) = c
-            .dissipation_limit
-            .filter(|k| !(k.is_finite() && *k >= 0.0))
-        {
-            return Err(self.bad(
-                "control.dissipation_limit",
-                k,
-                "must be ≥ 0 (0 switches the rate control off)",
-            ));
+        let limits = [
+            ("control.kinetic_limit", c.kinetic_limit),
+            ("control.dissipation_limit", c.dissipation_limit),
+        ];
+        for (key, limit) in limits {
+            if let Some(k) = limit.filter(|k| !(k.is_finite() && *k >= 0.0)) {
+                return Err(self.bad(key, k, "must be ≥ 0 (0 switches the rate control off)"));
+            }
         }
         if !(c.reverse_ratio.is_finite() && c.reverse_ratio >= 0.0) {
             return Err(self.bad("control.reverse_ratio", c.reverse_ratio, "must be ≥ 0"));
