@@ -236,11 +236,21 @@ pub struct ControlParams {
     /// `yade-cpm` (YADE follows the post-peak dynamically).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub dissipation_limit: Option<f64>,
-    /// The fastest reversal of the drive, as a multiple of its nominal rate
-    /// (≥ 0). Default 2 (a faster reversal shakes the cell: the stress-controlled
-    /// components lag and the stress can overshoot to a spurious peak).
+    /// The fastest reversal of the drive after the peak, as a multiple of
+    /// the reference rate (2·10⁷ steps per unit strain) or of the nominal
+    /// rate where that is faster (≥ 0). A bond's snap runs on the cell's
+    /// own time scale, so the reversal that arrests it must not slow down
+    /// with the drive: tied to the nominal rate, a 5× slower compression
+    /// arrested less and dissipated 4 % more. Default 2 (a faster reversal
+    /// shakes the cell: the stress-controlled components lag and the stress
+    /// can overshoot to a spurious peak).
     pub reverse_ratio: f64,
 }
+
+/// The drive's rate, in steps per unit strain, that the fastest reversal
+/// refers to ([`ControlParams::reverse_ratio`]): the default loading rate,
+/// quasi-static before the peak on the cells pericell is calibrated on.
+pub const REFERENCE_STEPS_PER_UNIT_STRAIN: f64 = 2e7;
 
 /// How many times the kinetic energy at the peak the rate control allows
 /// after it, whatever `kinetic_limit` says.
@@ -260,8 +270,11 @@ const DISSIPATION_SMOOTHING: f64 = 0.3;
 ///
 /// Each indicator x against its limit gives a factor on the nominal
 /// progress, 1 − 2 (x − 1): full speed up to the limit, hold at 1.5 times,
-/// reversal beyond; the smaller factor, clamped to [−reverse_ratio, 1],
-/// drives the next step.
+/// reversal beyond; the smaller factor, clamped to [−r, 1], drives the next
+/// step, with r = reverse_ratio · max(1, n/n_ref) for a drive at n steps
+/// per unit strain (n_ref = [`REFERENCE_STEPS_PER_UNIT_STRAIN`]): the
+/// fastest reversal is fixed in strain per step, not in the drive's own
+/// rate.
 ///
 /// *Dissipation*: x = Ḋ/(β D_p/n_p), with Ḋ the damage and slip work per
 /// step (smoothed over a few steps), D_p the work dissipated up to the peak
@@ -292,12 +305,14 @@ pub struct RateControl {
 
 impl RateControl {
     /// Rate control with the effective `kinetic_limit` κ and
-    /// `dissipation_limit` β (0: that indicator off).
-    pub fn new(params: &ControlParams, kappa: f64, beta: f64) -> Self {
+    /// `dissipation_limit` β (0: that indicator off) of a drive at
+    /// `steps_per_unit_strain`.
+    pub fn new(params: &ControlParams, kappa: f64, beta: f64, steps_per_unit_strain: f64) -> Self {
+        let slower = (steps_per_unit_strain / REFERENCE_STEPS_PER_UNIT_STRAIN).max(1.0);
         Self {
             kappa,
             beta,
-            reverse: params.reverse_ratio,
+            reverse: params.reverse_ratio * slower,
             limit: 0.0,
             steady: 0.0,
             last: 1.0,
@@ -747,7 +762,7 @@ mod tests {
     #[test]
     fn the_dissipation_rate_slows_holds_and_reverses_the_drive() {
         let params = ControlParams::default();
-        let mut rc = RateControl::new(&params, 0.0, 2.0);
+        let mut rc = RateControl::new(&params, 0.0, 2.0, REFERENCE_STEPS_PER_UNIT_STRAIN);
         // Before a peak the drive runs at full speed, whatever dissipates.
         rc.observe(1.0);
         assert_eq!(rc.factor(0.0), 1.0);
@@ -778,8 +793,14 @@ mod tests {
         assert!(f == 1.0 && on);
         assert!(!rc.on_branch(0.5));
         // A peak with (almost) no damage before it keeps a budget.
-        let mut brittle = RateControl::new(&params, 0.0, 1.0);
+        let mut brittle = RateControl::new(&params, 0.0, 1.0, 1e6);
         brittle.at_peak(10.0, 0.0, 100.0);
         assert!((brittle.budget - LEAST_DISSIPATION_SHARE * 10.0 / 100.0).abs() < 1e-15);
+        // The fastest reversal is fixed in strain per step: a drive 5× slower
+        // than the reference may reverse at 5 × 2 times its own rate, a
+        // faster one at 2 times.
+        let slow = RateControl::new(&params, 0.0, 1.0, 5.0 * REFERENCE_STEPS_PER_UNIT_STRAIN);
+        assert_eq!(slow.reverse, 5.0 * params.reverse_ratio);
+        assert_eq!(brittle.reverse, params.reverse_ratio);
     }
 }

@@ -138,32 +138,48 @@ fn uniaxial_tension_keeps_lateral_stresses_below_one_percent() {
 }
 
 #[test]
-fn uniaxial_compression_keeps_lateral_stresses_below_one_percent_after_the_peak() {
+fn uniaxial_compression_after_the_peak_is_uniaxial_and_converges_with_the_rate() {
     // The softening branch dilates laterally much faster than the drive
     // shortens the cell: the cap (50 × the drive) and the short secant
     // window follow it (with a cap of 5 and a window of 25 the lateral
     // stresses stayed at 3.7 % of the peak and the run never fell to 50 %).
-    let toml = format!(
-        "version = 1\n[packing]\nfile = \"{}\"\n[loading]\npreset = \"uniaxial-compression\"\n\
-         final_strain = 4e-3\nstop_fraction = 0.5\n[output]\nvtk = false\nplot = false\n",
-        bundled()
+    // It snaps back at about 95 % of the peak; the default rate control
+    // follows it (the strain turns back). Against a 5× slower run the peak
+    // agrees within 1 %, the energy dissipated down to 20 % post-peak and
+    // the strain there within 3 % (measured: +0.15 %, +0.9 %, +0.2 %; with
+    // the reversal tied to the drive's own rate the slower run arrested the
+    // bonds' snaps less and dissipated 4 % more).
+    let run_at = |rate: &str| {
+        run(
+            &format!("compression-rate{rate}"),
+            &format!(
+                "version = 1\n[packing]\nfile = \"{}\"\n[loading]\n\
+                 preset = \"uniaxial-compression\"\nfinal_strain = 4e-3\nstop_fraction = 0.2\n\
+                 steps_per_unit_strain = {rate}\n[output]\nvtk = false\nplot = false\n",
+                bundled()
+            ),
+        )
+    };
+    let (fast, slow) = (run_at("2e7"), run_at("1e8"));
+    for s in [&fast, &slow] {
+        assert!(s.strain_at_50_post_peak.is_some(), "reached 50 % post-peak");
+        let lateral = (s.max_lateral_before_peak, s.max_lateral_after_peak);
+        assert!(lateral.0 < 0.01 && lateral.1 < 0.01, "{lateral:?}");
+        let sb = s.snap_back.expect("a snap-back recorded");
+        assert!(sb.min_strain < sb.strain, "{sb:?}");
+    }
+    let rel = |a: f64, b: f64| (a / b - 1.0).abs();
+    assert!(rel(fast.peak_stress, slow.peak_stress) < 0.01);
+    let (df, ds) = (
+        fast.dissipated_energy_density,
+        slow.dissipated_energy_density,
     );
-    let s = run("compression-post-peak", &toml);
-    assert!(s.strain_at_50_post_peak.is_some(), "reached 50 % post-peak");
-    assert!(
-        s.max_lateral_before_peak < 0.01,
-        "{}",
-        s.max_lateral_before_peak
+    assert!(rel(df, ds) < 0.03, "{df} vs {ds}");
+    let (ef, es) = (
+        fast.strain_at_20_post_peak.unwrap(),
+        slow.strain_at_20_post_peak.unwrap(),
     );
-    assert!(
-        s.max_lateral_after_peak < 0.01,
-        "{}",
-        s.max_lateral_after_peak
-    );
-    // The softening branch snaps back at about 95 % of the peak; the default
-    // rate control follows it (the strain turns back).
-    let sb = s.snap_back.expect("a snap-back recorded");
-    assert!(sb.min_strain < sb.strain, "{sb:?}");
+    assert!(rel(ef, es) < 0.03, "{ef} vs {es}");
 }
 
 #[test]

@@ -394,7 +394,7 @@ fn d_final() -> f64 {
     2e-3
 }
 fn d_rate() -> f64 {
-    2e7
+    pericell_core::control::REFERENCE_STEPS_PER_UNIT_STRAIN
 }
 fn d_stop() -> f64 {
     0.2

@@ -289,18 +289,17 @@ fn simulate<L: BondLaw>(
     let (mut t, mut strain, mut stress) = (0.0, [0.0; 6], [0.0; 6]);
     let mut stats = RunStats::default();
     let mut peak_step = 0u64;
-    let kinetic_limit = cfg
-        .control
-        .kinetic_limit
-        .unwrap_or(cfg.model.law.engine_defaults().kinetic_limit);
+    // The rate control's limits: the config's, else the law's defaults.
+    let defaults = cfg.model.law.engine_defaults();
+    let mut rate = RateControl::new(
+        &cfg.control,
+        cfg.control.kinetic_limit.unwrap_or(defaults.kinetic_limit),
+        cfg.control
+            .dissipation_limit
+            .unwrap_or(defaults.dissipation_limit),
+        l.steps_per_unit_strain,
+    );
     let (mut energies, mut past_peak) = ((0.0, 0.0), false);
-    // Its limit comes from the energies at the peak: the current stored
-    // energy falls as the cell unloads, which would make it ever stricter.
-    let dissipation_limit = cfg
-        .control
-        .dissipation_limit
-        .unwrap_or(cfg.model.law.engine_defaults().dissipation_limit);
-    let mut rate = RateControl::new(&cfg.control, kinetic_limit, dissipation_limit);
     let (rep, stop) = loop {
         let factor = if past_peak {
             rate.factor(energies.0)
