@@ -552,23 +552,19 @@ fn draw_line_plot<DB: DrawingBackend>(
                     None => {}
                 }
             }
-            SeriesStyle::Points => {
+            SeriesStyle::Points | SeriesStyle::OpenPoints => {
+                // Filled dots, or larger rings for values that are bounds.
+                let (size, style) = if s.style == SeriesStyle::Points {
+                    (3, mark)
+                } else {
+                    (5, color.stroke_width(2))
+                };
                 let ann = chart
-                    .draw_series(runs.iter().flatten().map(|p| Circle::new(*p, 3, mark)))
+                    .draw_series(runs.iter().flatten().map(|p| Circle::new(*p, size, style)))
                     .map_err(err)?;
                 if let Some(name) = label {
                     ann.label(name)
-                        .legend(move |(x, y)| Circle::new((x, y), 3, mark));
-                }
-            }
-            SeriesStyle::OpenPoints => {
-                let ring = color.stroke_width(2);
-                let ann = chart
-                    .draw_series(runs.iter().flatten().map(|p| Circle::new(*p, 5, ring)))
-                    .map_err(err)?;
-                if let Some(name) = label {
-                    ann.label(name)
-                        .legend(move |(x, y)| Circle::new((x, y), 5, ring));
+                        .legend(move |(x, y)| Circle::new((x, y), size, style));
                 }
             }
             SeriesStyle::Dashed => {

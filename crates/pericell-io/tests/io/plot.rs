@@ -78,6 +78,35 @@ fn line_plot_png_and_svg() {
 }
 
 #[test]
+fn open_points_are_rings_and_points_are_dots() {
+    let dir = TempDir::new("plot-open");
+    let f = dir.join("bounds.svg");
+    LinePlot::new("Envelope", "σ1", "σ2")
+        .with_series(Series::points("peaks", vec![(1.0, 1.0)]))
+        .with_series(Series::new(
+            "no failure up to",
+            vec![(2.0, 2.0)],
+            SeriesStyle::OpenPoints,
+        ))
+        .save(&f)
+        .unwrap();
+    let svg = std::fs::read_to_string(&f).unwrap();
+    let circles: Vec<&str> = svg.lines().filter(|l| l.contains("<circle")).collect();
+    // One of each in the plot and in the legend.
+    let rings = circles
+        .iter()
+        .filter(|l| l.contains("fill=\"none\""))
+        .count();
+    assert_eq!((circles.len(), rings), (4, 2), "{circles:#?}");
+    assert!(circles
+        .iter()
+        .any(|l| l.contains("r=\"5\"") && l.contains("fill=\"none\"")));
+    assert!(circles
+        .iter()
+        .any(|l| l.contains("r=\"3\"") && !l.contains("fill=\"none\"")));
+}
+
+#[test]
 fn degenerate_plots_do_not_panic() {
     let dir = TempDir::new("plot-degenerate");
     let plots = [
