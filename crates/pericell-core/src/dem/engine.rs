@@ -416,17 +416,8 @@ impl<L: BondLaw> Engine<L> {
     /// network) and the packing's numbering, as a copy: the engine stores
     /// their constant geometry and their history apart, in its own order.
     pub fn bonds(&self) -> Vec<BondData> {
-        let num = &self.numbering;
-        let mut b = join_bonds(&self.bonds, &self.hist);
-        for (x, &f) in b.iter_mut().zip(&num.flipped) {
-            (x.i, x.j) = (num.order[x.i as usize], num.order[x.j as usize]);
-            if f {
-                (x.i, x.j) = (x.j, x.i);
-                // `0 − k`, not `−k`: a zero shift stays +0.
-                (x.shift, x.branch, x.shear) = (x.shift.map(|k| 0.0 - k), -x.branch, -x.shear);
-            }
-        }
-        num.bonds_out(&b)
+        self.numbering
+            .bond_data_out(join_bonds(&self.bonds, &self.hist))
     }
 
     /// Number of bonds.
@@ -442,18 +433,8 @@ impl<L: BondLaw> Engine<L> {
     /// Bond forces and torques on the `i` ends in the last step (the force
     /// on `j` is `−force`), in the network's order and numbering.
     pub fn bond_forces(&self) -> Vec<BondOut> {
-        let mut out = self.scratch.bond_out.clone();
-        let torque_j = &self.scratch.torque_j;
-        for (k, o) in out.iter_mut().enumerate() {
-            if self.numbering.flipped[k] {
-                o.force = -o.force;
-                // With YADE's kinematics the ends' torques differ.
-                if let Some(t) = torque_j.get(k) {
-                    o.torque = *t;
-                }
-            }
-        }
-        self.numbering.bonds_out(&out)
+        self.numbering
+            .bond_forces_out(&self.scratch.bond_out, &self.scratch.torque_j)
     }
 
     /// Cartesian positions wrapped into the cell, in the packing's order.

@@ -20,6 +20,7 @@
 //! public accessors translate back to the packing's and the network's
 //! numbering.
 
+use super::state::{BondData, BondOut};
 use crate::{Bond, PeriodicCell, Vec3};
 
 /// Internal ↔ packing numbering of particles, and internal → network
@@ -154,6 +155,38 @@ impl Numbering {
     /// Per-bond values in the network's order from the internal.
     pub fn bonds_out<T: Copy>(&self, internal: &[T]) -> Vec<T> {
         scatter(internal, &self.bond_order)
+    }
+
+    /// Bonds in the network's order and ends from the internal ones: the
+    /// ends renumbered, and flipped bonds turned back (shift, branch and
+    /// shear negated).
+    pub fn bond_data_out(&self, mut internal: Vec<BondData>) -> Vec<BondData> {
+        for (x, &f) in internal.iter_mut().zip(&self.flipped) {
+            (x.i, x.j) = (self.order[x.i as usize], self.order[x.j as usize]);
+            if f {
+                (x.i, x.j) = (x.j, x.i);
+                // `0 − k`, not `−k`: a zero shift stays +0.
+                (x.shift, x.branch, x.shear) = (x.shift.map(|k| 0.0 - k), -x.branch, -x.shear);
+            }
+        }
+        self.bonds_out(&internal)
+    }
+
+    /// Bond forces and torques on the network's `i` ends, in its order,
+    /// from the internal ones on the internal `i` ends: a flipped bond's
+    /// force is negated and its torque is that on the other end
+    /// (`torque_j`, where the two differ as with YADE's kinematics).
+    pub fn bond_forces_out(&self, internal: &[BondOut], torque_j: &[Vec3]) -> Vec<BondOut> {
+        let mut out = internal.to_vec();
+        for (k, o) in out.iter_mut().enumerate() {
+            if self.flipped[k] {
+                o.force = -o.force;
+                if let Some(t) = torque_j.get(k) {
+                    o.torque = *t;
+                }
+            }
+        }
+        self.bonds_out(&out)
     }
 }
 
