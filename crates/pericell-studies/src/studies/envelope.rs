@@ -691,6 +691,106 @@ fn envelope_figures(report: &EnvelopeReport, dir: &Path) -> Result<Vec<PathBuf>,
     Ok(files)
 }
 
+/// A set name from a config file name: its stem with characters other than
+/// letters, digits, `-`, `_`, `+` replaced by `_` (and a `set-` prefix for
+/// names the sweep reserves).
+pub fn set_name(path: &Path) -> String {
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let name: String = stem
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "-_+".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    if name.is_empty() || name.starts_with("packing") {
+        format!("set-{name}")
+    } else {
+        name
+    }
+}
+
+/// One parameter set per config file, named by its stem (made unique),
+/// each with `overrides` applied.
+pub fn sets_from_files(
+    paths: &[PathBuf],
+    overrides: &[crate::experiment::Override],
+) -> Result<Vec<ParameterSet>, RunError> {
+    let mut sets: Vec<ParameterSet> = Vec::new();
+    for path in paths {
+        let config = RunConfig::load_with(path, overrides)?;
+        let base = set_name(path);
+        let mut name = base.clone();
+        let mut k = 2;
+        while sets.iter().any(|s| s.name == name) {
+            name = format!("{base}-{k}");
+            k += 1;
+        }
+        sets.push(ParameterSet { name, config });
+    }
+    Ok(sets)
+}
+
+#[cfg(feature = "cli")]
+pub use args::EnvelopeArgs;
+
+#[cfg(feature = "cli")]
+mod args {
+    use super::*;
+    use crate::studies::{CommonArgs, StudyArgs};
+
+    /// `pericell study envelope`.
+    #[derive(Debug, clap::Args)]
+    pub struct EnvelopeArgs {
+        /// One config (TOML) per parameter set, named by its file stem; packing,
+        /// model and orientation come from it, the path is set per angle.
+        #[arg(required = true)]
+        configs: Vec<PathBuf>,
+        #[command(flatten)]
+        common: CommonArgs,
+        /// Number of equally spaced stress angles (a multiple of 8 includes 0°, 90°, 180°, 225°).
+        #[arg(long, default_value_t = 16)]
+        paths: usize,
+        /// More paths per tension–compression quadrant, placed along the line from
+        /// (f_t, 0) to (0, −f_c) where the envelope bends.
+        #[arg(long, default_value_t = TENSION_COMPRESSION_PATHS)]
+        tc_paths: usize,
+        /// The f_t/f_c used to place the tension–compression paths.
+        #[arg(long, default_value_t = STRENGTH_RATIO)]
+        strength_ratio: f64,
+        /// Each path stops after its peak at this fraction of it.
+        #[arg(long, default_value_t = 0.9)]
+        stop_fraction: f64,
+        /// Each path's final_strain is at least this.
+        #[arg(long, default_value_t = 1e-2)]
+        min_final_strain: f64,
+    }
+
+    impl StudyArgs for EnvelopeArgs {
+        type Study = EnvelopeStudy;
+        fn common(&self) -> &CommonArgs {
+            &self.common
+        }
+        fn study(self) -> Result<EnvelopeStudy, RunError> {
+            let options = EnvelopeOptions {
+                angles: envelope_path_angles(self.paths, self.tc_paths, self.strength_ratio)?,
+                stop_fraction: self.stop_fraction,
+                min_final_strain: self.min_final_strain,
+            };
+            EnvelopeStudy::new(
+                sets_from_files(&self.configs, &self.common.overrides())?,
+                options,
+            )
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -800,105 +900,5 @@ mod tests {
         assert_eq!(line.len(), 7);
         assert!(line[2].0.is_nan());
         assert_eq!(lower_bounds(&two, 1e6).len(), 2);
-    }
-}
-
-/// A set name from a config file name: its stem with characters other than
-/// letters, digits, `-`, `_`, `+` replaced by `_` (and a `set-` prefix for
-/// names the sweep reserves).
-pub fn set_name(path: &Path) -> String {
-    let stem = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let name: String = stem
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || "-_+".contains(c) {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect();
-    if name.is_empty() || name.starts_with("packing") {
-        format!("set-{name}")
-    } else {
-        name
-    }
-}
-
-/// One parameter set per config file, named by its stem (made unique),
-/// each with `overrides` applied.
-pub fn sets_from_files(
-    paths: &[PathBuf],
-    overrides: &[crate::experiment::Override],
-) -> Result<Vec<ParameterSet>, RunError> {
-    let mut sets: Vec<ParameterSet> = Vec::new();
-    for path in paths {
-        let config = RunConfig::load_with(path, overrides)?;
-        let base = set_name(path);
-        let mut name = base.clone();
-        let mut k = 2;
-        while sets.iter().any(|s| s.name == name) {
-            name = format!("{base}-{k}");
-            k += 1;
-        }
-        sets.push(ParameterSet { name, config });
-    }
-    Ok(sets)
-}
-
-#[cfg(feature = "cli")]
-pub use args::EnvelopeArgs;
-
-#[cfg(feature = "cli")]
-mod args {
-    use super::*;
-    use crate::studies::{CommonArgs, StudyArgs};
-
-    /// `pericell study envelope`.
-    #[derive(Debug, clap::Args)]
-    pub struct EnvelopeArgs {
-        /// One config (TOML) per parameter set, named by its file stem; packing,
-        /// model and orientation come from it, the path is set per angle.
-        #[arg(required = true)]
-        configs: Vec<PathBuf>,
-        #[command(flatten)]
-        common: CommonArgs,
-        /// Number of equally spaced stress angles (a multiple of 8 includes 0°, 90°, 180°, 225°).
-        #[arg(long, default_value_t = 16)]
-        paths: usize,
-        /// More paths per tension–compression quadrant, placed along the line from
-        /// (f_t, 0) to (0, −f_c) where the envelope bends.
-        #[arg(long, default_value_t = TENSION_COMPRESSION_PATHS)]
-        tc_paths: usize,
-        /// The f_t/f_c used to place the tension–compression paths.
-        #[arg(long, default_value_t = STRENGTH_RATIO)]
-        strength_ratio: f64,
-        /// Each path stops after its peak at this fraction of it.
-        #[arg(long, default_value_t = 0.9)]
-        stop_fraction: f64,
-        /// Each path's final_strain is at least this.
-        #[arg(long, default_value_t = 1e-2)]
-        min_final_strain: f64,
-    }
-
-    impl StudyArgs for EnvelopeArgs {
-        type Study = EnvelopeStudy;
-        fn common(&self) -> &CommonArgs {
-            &self.common
-        }
-        fn study(self) -> Result<EnvelopeStudy, RunError> {
-            let options = EnvelopeOptions {
-                angles: envelope_path_angles(self.paths, self.tc_paths, self.strength_ratio)?,
-                stop_fraction: self.stop_fraction,
-                min_final_strain: self.min_final_strain,
-            };
-            EnvelopeStudy::new(
-                sets_from_files(&self.configs, &self.common.overrides())?,
-                options,
-            )
-        }
     }
 }
