@@ -39,6 +39,23 @@ fn small_tension(extra_loading: &str) -> String {
     )
 }
 
+/// The peak within 1 %, the dissipated energy and the strain at 20 %
+/// post-peak within 3 % between a run and a slower one.
+fn assert_converged(fast: &RunSummary, slow: &RunSummary) {
+    let rel = |a: f64, b: f64| (a / b - 1.0).abs();
+    assert!(rel(fast.peak_stress, slow.peak_stress) < 0.01);
+    let (df, ds) = (
+        fast.dissipated_energy_density,
+        slow.dissipated_energy_density,
+    );
+    assert!(rel(df, ds) < 0.03, "{df} vs {ds}");
+    let (ef, es) = (
+        fast.strain_at_20_post_peak.unwrap(),
+        slow.strain_at_20_post_peak.unwrap(),
+    );
+    assert!(rel(ef, es) < 0.03, "{ef} vs {es}");
+}
+
 #[test]
 fn stress_controlled_path_follows_its_target_from_the_first_steps() {
     // Fig. 8a: σ_xx prescribed as a ramp, all other stresses zero, no user
@@ -168,18 +185,7 @@ fn uniaxial_compression_after_the_peak_is_uniaxial_and_converges_with_the_rate()
         let sb = s.snap_back.expect("a snap-back recorded");
         assert!(sb.min_strain < sb.strain, "{sb:?}");
     }
-    let rel = |a: f64, b: f64| (a / b - 1.0).abs();
-    assert!(rel(fast.peak_stress, slow.peak_stress) < 0.01);
-    let (df, ds) = (
-        fast.dissipated_energy_density,
-        slow.dissipated_energy_density,
-    );
-    assert!(rel(df, ds) < 0.03, "{df} vs {ds}");
-    let (ef, es) = (
-        fast.strain_at_20_post_peak.unwrap(),
-        slow.strain_at_20_post_peak.unwrap(),
-    );
-    assert!(rel(ef, es) < 0.03, "{ef} vs {es}");
+    assert_converged(&fast, &slow);
 }
 
 #[test]
@@ -243,18 +249,7 @@ fn with_the_rate_control_the_softening_energies_converge_with_the_rate() {
         )
     };
     let (fast, slow) = (run_at("2e7"), run_at("1e8"));
-    let rel = |a: f64, b: f64| (a / b - 1.0).abs();
-    assert!(rel(fast.peak_stress, slow.peak_stress) < 0.01);
-    let (df, ds) = (
-        fast.dissipated_energy_density,
-        slow.dissipated_energy_density,
-    );
-    assert!(rel(df, ds) < 0.03, "{df} vs {ds}");
-    let (ef, es) = (
-        fast.strain_at_20_post_peak.unwrap(),
-        slow.strain_at_20_post_peak.unwrap(),
-    );
-    assert!(rel(ef, es) < 0.03, "{ef} vs {es}");
+    assert_converged(&fast, &slow);
     assert!(slow.damping_share_after_peak.unwrap() < 0.02);
 }
 
