@@ -22,6 +22,16 @@ fn bundled() -> String {
     .to_string()
 }
 
+/// A run config of the bundled cell with these `[loading]` lines, no VTK
+/// or plots.
+fn bundled_loading(loading: &str) -> String {
+    format!(
+        "version = 1\n[packing]\nfile = \"{}\"\n[loading]\n{loading}\n\
+         [output]\nvtk = false\nplot = false\n",
+        bundled()
+    )
+}
+
 fn tmp(name: &str) -> PathBuf {
     std::env::temp_dir().join(format!("pericell-loading-{}-{name}", std::process::id()))
 }
@@ -169,12 +179,10 @@ fn uniaxial_compression_after_the_peak_is_uniaxial_and_converges_with_the_rate()
     let run_at = |rate: &str| {
         run(
             &format!("compression-rate{rate}"),
-            &format!(
-                "version = 1\n[packing]\nfile = \"{}\"\n[loading]\n\
-                 preset = \"uniaxial-compression\"\nfinal_strain = 4e-3\nstop_fraction = 0.2\n\
-                 steps_per_unit_strain = {rate}\n[output]\nvtk = false\nplot = false\n",
-                bundled()
-            ),
+            &bundled_loading(&format!(
+                "preset = \"uniaxial-compression\"\nfinal_strain = 4e-3\nstop_fraction = 0.2\n\
+                 steps_per_unit_strain = {rate}"
+            )),
         )
     };
     let (fast, slow) = (run_at("2e7"), run_at("1e8"));
@@ -195,11 +203,7 @@ fn the_rate_control_follows_the_tension_snap_with_little_damping() {
     // slip work per step held near half the rate at which the drive stored
     // the peak's energy) follows the snap-back near equilibrium, in under
     // twice the steps. The kinetic-energy control (opt-in) does too.
-    let base = format!(
-        "version = 1\n[packing]\nfile = \"{}\"\n[loading]\nfinal_strain = 1e-3\n\
-         stop_fraction = 0.2\n[output]\nvtk = false\nplot = false\n",
-        bundled()
-    );
+    let base = bundled_loading("final_strain = 1e-3\nstop_fraction = 0.2");
     let free = run(
         "snap-free",
         &format!("{base}[control]\ndissipation_limit = 0\n"),
@@ -240,12 +244,9 @@ fn with_the_rate_control_the_softening_energies_converge_with_the_rate() {
     let run_at = |rate: &str| {
         run(
             &format!("rc-rate{rate}"),
-            &format!(
-                "version = 1\n[packing]\nfile = \"{}\"\n[loading]\nfinal_strain = 1e-3\n\
-                 stop_fraction = 0.2\nsteps_per_unit_strain = {rate}\n\
-                 [output]\nvtk = false\nplot = false\n",
-                bundled()
-            ),
+            &bundled_loading(&format!(
+                "final_strain = 1e-3\nstop_fraction = 0.2\nsteps_per_unit_strain = {rate}"
+            )),
         )
     };
     let (fast, slow) = (run_at("2e7"), run_at("1e8"));
@@ -301,11 +302,9 @@ fn rotated_cells_are_more_ductile_in_tension() {
     // Fig. 8c on the bundled packing: same elastic branch and nearly the
     // same strength, but a longer post-peak for rotated cells.
     let toml = |angle: f64| {
-        format!(
-            "version = 1\n[packing]\nfile = \"{}\"\n[loading]\norientation = {angle}\n\
-             final_strain = 1e-3\nstop_fraction = 0.2\n[output]\nvtk = false\nplot = false\n",
-            bundled()
-        )
+        bundled_loading(&format!(
+            "orientation = {angle}\nfinal_strain = 1e-3\nstop_fraction = 0.2"
+        ))
     };
     let s0 = run("or0", &toml(0.0));
     for angle in [30.0, 45.0] {
