@@ -6,11 +6,12 @@ use super::{
     energy::Energies,
     integrate::{particle_chunk, Gather, ParticleChunk, ParticlePartial},
     kinematics::{bond_chunk, BondPartial},
+    lanes::LANES,
     order::Numbering,
     params::{DemParams, TimestepRule},
     state::{
-        bonds_from_network, join_bonds, Adjacency, BondData, BondGeom, BondHist, BondOut,
-        Particles, Scratch,
+        bonds_from_network, groups_for, join_bonds, Adjacency, BondData, BondGeom, BondHist,
+        BondOut, HistLanes, LaneGroup, Particles, Scratch,
     },
     timestep::{critical_time_step_of, p_wave_time_step},
     yade::{bond_chunk_yade, YadePass},
@@ -82,7 +83,8 @@ pub struct Engine<L: BondLaw> {
     /// Constant bond geometry, sorted as the network.
     pub(crate) bonds: Vec<BondGeom>,
     /// Bond kinematic history, one per bond.
-    pub(crate) hist: Vec<BondHist>,
+    /// Kinematic histories, in groups of [`LANES`] bonds.
+    pub(crate) hist: Vec<HistLanes>,
     pub(crate) states: Vec<L::State>,
     pub(crate) adjacency: Adjacency,
     /// Internal ↔ packing numbering (particles by bins of their
@@ -268,7 +270,7 @@ impl<L: BondLaw> Engine<L> {
         h: Mat3,
         numbering: Numbering,
         bonds: Vec<BondGeom>,
-        hist: Vec<BondHist>,
+        hist: Vec<HistLanes>,
         law: L,
         params: DemParams,
     ) -> Self {
@@ -487,8 +489,11 @@ impl<L: BondLaw> Engine<L> {
         {
             *x = r * *x;
         }
-        for b in &mut self.hist {
-            *b = BondHist::new(r * b.branch, r * b.shear);
+        for g in &mut self.hist {
+            for m in 0..LANES {
+                let b = g.get(m);
+                g.set(m, &BondHist::new(r * b.branch, r * b.shear));
+            }
         }
         if let Some(p) = &mut self.pending {
             p.virial = r * p.virial * r.transpose();
@@ -663,6 +668,9 @@ impl<L: BondLaw> Engine<L> {
     fn bond_pass(&mut self, h: &Mat3, rot_dt: f64) -> BondPartial {
         let runs = rayon::current_num_threads();
         let cuts = run_bounds(self.bonds.len(), runs);
+        // The same cuts in lane groups (a cut is a whole number of chunks,
+        // or the end).
+        let group_cuts: Vec<usize> = cuts.iter().map(|&c| groups_for(c)).collect();
         let law = &self.law;
         let (s, w) = (&self.particles.s, &self.particles.w);
         if self.params.kinematics == BondKinematics::Yade {
@@ -680,14 +688,14 @@ impl<L: BondLaw> Engine<L> {
             let runs: Vec<_> = cuts
                 .windows(2)
                 .map(|r| &self.bonds[r[0]..r[1]])
-                .zip(split_runs(&mut self.hist, &cuts))
+                .zip(split_runs(&mut self.hist, &group_cuts))
                 .zip(split_runs(&mut self.states, &cuts))
                 .zip(split_runs(&mut self.scratch.bond_out, &cuts))
                 .zip(split_runs(&mut self.scratch.torque_j, &cuts))
                 .collect();
             let partials = parallel_runs(runs, |((((g, b), st), o), tj)| {
                 g.chunks(CHUNK)
-                    .zip(b.chunks_mut(CHUNK))
+                    .zip(b.chunks_mut(CHUNK / LANES))
                     .zip(st.chunks_mut(CHUNK))
                     .zip(o.chunks_mut(CHUNK))
                     .zip(tj.chunks_mut(CHUNK))
@@ -699,13 +707,13 @@ impl<L: BondLaw> Engine<L> {
         let bond_runs: Vec<_> = cuts
             .windows(2)
             .map(|r| &self.bonds[r[0]..r[1]])
-            .zip(split_runs(&mut self.hist, &cuts))
+            .zip(split_runs(&mut self.hist, &group_cuts))
             .zip(split_runs(&mut self.states, &cuts))
             .zip(split_runs(&mut self.scratch.bond_out, &cuts))
             .collect();
         let partials = parallel_runs(bond_runs, |(((g, b), st), o)| {
             g.chunks(CHUNK)
-                .zip(b.chunks_mut(CHUNK))
+                .zip(b.chunks_mut(CHUNK / LANES))
                 .zip(st.chunks_mut(CHUNK))
                 .zip(o.chunks_mut(CHUNK))
                 .map(|(((g, b), st), o)| bond_chunk(law, h, s, w, rot_dt, g, b, st, o))

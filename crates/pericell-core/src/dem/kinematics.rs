@@ -15,12 +15,14 @@
 //! chunk sums are kept per lane (bond `m` of a chunk in lane `m mod LANES`,
 //! in bond order) and the lanes added in order at the end, so they depend
 //! on the fixed chunks only, not on threads or on the instruction set.
+//! The bonds' history is stored in groups of [`LANES`] (`HistLanes`), so
+//! it is read and written as whole rows of lanes.
 
 #[cfg(test)]
 use super::state::BondData;
 use super::{
     lanes::{F, LANES, M3, V},
-    state::{BondGeom, BondHist, BondOut},
+    state::{BondGeom, BondOut, HistLanes, LaneGroup},
 };
 use crate::{law::BondLaw, Mat3, Vec3};
 use multiversion::multiversion;
@@ -212,7 +214,7 @@ pub(crate) fn bond_chunk<L: BondLaw>(
     w: &[Vec3],
     dt: f64,
     geom: &[BondGeom],
-    hist: &mut [BondHist],
+    hist: &mut [HistLanes],
     states: &mut [L::State],
     out: &mut [BondOut],
 ) -> BondPartial {
@@ -229,7 +231,7 @@ pub(crate) fn bond_chunk_lanes<L: BondLaw>(
     w: &[Vec3],
     dt: f64,
     geom: &[BondGeom],
-    hist: &mut [BondHist],
+    hist: &mut [HistLanes],
     states: &mut [L::State],
     out: &mut [BondOut],
 ) -> BondPartial {
@@ -246,9 +248,10 @@ pub(crate) fn bond_chunk_lanes<L: BondLaw>(
     let mut store = [Group::default(); BATCH / LANES];
     let nb = geom.len();
     let full = nb - nb % LANES;
+    let whole = full / LANES;
     for (((g, hb), sb), ob) in geom[..full]
         .chunks(BATCH)
-        .zip(hist[..full].chunks_mut(BATCH))
+        .zip(hist[..whole].chunks_mut(BATCH / LANES))
         .zip(states[..full].chunks_mut(BATCH))
         .zip(out[..full].chunks_mut(BATCH))
     {
@@ -263,13 +266,15 @@ pub(crate) fn bond_chunk_lanes<L: BondLaw>(
         for x in &mut g[n..] {
             x.area = 0.0;
         }
-        let mut hb = [hist[last]; LANES];
-        hb[..n].copy_from_slice(&hist[full..]);
+        let hb = &mut hist[whole..whole + 1];
+        let copy = hb[0].get(n - 1);
+        for m in n..LANES {
+            hb[0].set(m, &copy);
+        }
         let mut sb = [states[last]; LANES];
         sb[..n].copy_from_slice(&states[full..]);
         let mut ob = [BondOut::default(); LANES];
-        batch(&pass, &g, &mut hb, &mut sb, &mut ob, &mut store, &mut sums);
-        hist[full..].copy_from_slice(&hb[..n]);
+        batch(&pass, &g, hb, &mut sb, &mut ob, &mut store, &mut sums);
         states[full..].copy_from_slice(&sb[..n]);
         out[full..].copy_from_slice(&ob[..n]);
     }
@@ -281,7 +286,7 @@ pub(crate) fn bond_chunk_lanes<L: BondLaw>(
 fn batch<L: BondLaw>(
     p: &Pass<'_, L>,
     gb: &[BondGeom],
-    hb: &mut [BondHist],
+    hb: &mut [HistLanes],
     sb: &mut [L::State],
     ob: &mut [BondOut],
     store: &mut [Group; BATCH / LANES],
@@ -305,18 +310,14 @@ fn batch<L: BondLaw>(
         x.eps_n = (len - l0) * x.inv_l0;
     }
     // 2. Shear: carried with the frame, plus this step's increment.
-    for ((x, g), hh) in groups
-        .iter_mut()
-        .zip(gb.chunks_exact(LANES))
-        .zip(hb.chunks_exact(LANES))
-    {
+    for ((x, g), hh) in groups.iter_mut().zip(gb.chunks_exact(LANES)).zip(hb.iter()) {
         let (l, n) = (x.l, x.n);
-        let old = V::from_fn(|m| hh[m].branch);
+        let old = V::from_array(hh.branch);
         // `1/|old|` is bitwise what the last update computed.
         let n_old = old.scale(one / old.dot(&old).sqrt());
         let wsum = V::from_fn(|m| p.w[g[m].i as usize]) + V::from_fn(|m| p.w[g[m].j as usize]);
         let twist = half * wsum.dot(&n) * p.dt;
-        let shear = carry_lanes(V::from_fn(|m| hh[m].shear), &n_old, &n, twist);
+        let shear = carry_lanes(V::from_array(hh.shear), &n_old, &n, twist);
         let du = (l - old) - wsum.cross(&(l + old)).scale(p.quarter_dt);
         x.shear = shear + (du - n.scale(n.dot(&du))).scale(x.inv_l0);
     }
@@ -338,7 +339,7 @@ fn batch<L: BondLaw>(
     for ((x, g), (hh, oo)) in groups
         .iter()
         .zip(gb.chunks_exact(LANES))
-        .zip(hb.chunks_exact_mut(LANES).zip(ob.chunks_exact_mut(LANES)))
+        .zip(hb.iter_mut().zip(ob.chunks_exact_mut(LANES)))
     {
         let l = x.l;
         let area = F::from_fn(|m| g[m].area);
@@ -361,12 +362,12 @@ fn batch<L: BondLaw>(
         sums.plastic = sums.plastic + x.plastic * vol;
         sums.force_sum = sums.force_sum + f.dot(&f).sqrt();
         sums.max_length = sums.max_length.max(x.len);
-        for m in 0..LANES {
-            hh[m] = BondHist {
-                branch: l.lane(m),
-                shear: x.shear.lane(m),
-            };
-            oo[m] = BondOut {
+        *hh = HistLanes {
+            branch: l.to_array(),
+            shear: x.shear.to_array(),
+        };
+        for (m, o) in oo.iter_mut().enumerate() {
+            *o = BondOut {
                 force: f.lane(m),
                 torque: torque.lane(m),
             };

@@ -1,6 +1,7 @@
 //! Engine state (particles as struct-of-arrays, bonds sorted by particle)
 //! and the scratch buffers of one step, kept apart.
 
+use super::lanes::LANES;
 use crate::{BondNetwork, Vec3};
 use serde::{Deserialize, Serialize};
 
@@ -133,6 +134,79 @@ impl BondHist {
     }
 }
 
+/// Per-bond values stored [`LANES`] bonds to a group, each component as
+/// one row of lanes: the bond pass loads and stores whole rows (one SIMD
+/// register each) instead of assembling lanes element by element.
+/// Bond `k` is lane `k % LANES` of group `k / LANES`; the lanes past the
+/// last bond pad the last group.
+pub(crate) trait LaneGroup: Copy + Default {
+    /// The values of one bond.
+    type Bond: Copy;
+    /// Lane `m`.
+    fn get(&self, m: usize) -> Self::Bond;
+    /// Sets lane `m`.
+    fn set(&mut self, m: usize, x: &Self::Bond);
+}
+
+/// [`BondHist`] of [`LANES`] bonds, each component a row of lanes.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[repr(C, align(32))]
+pub(crate) struct HistLanes {
+    pub branch: [[f64; LANES]; 3],
+    pub shear: [[f64; LANES]; 3],
+}
+
+impl LaneGroup for HistLanes {
+    type Bond = BondHist;
+    #[inline(always)]
+    fn get(&self, m: usize) -> BondHist {
+        let (a, b) = (&self.branch, &self.shear);
+        BondHist {
+            branch: Vec3::new(a[0][m], a[1][m], a[2][m]),
+            shear: Vec3::new(b[0][m], b[1][m], b[2][m]),
+        }
+    }
+    #[inline(always)]
+    fn set(&mut self, m: usize, x: &BondHist) {
+        for c in 0..3 {
+            self.branch[c][m] = x.branch[c];
+            self.shear[c][m] = x.shear[c];
+        }
+    }
+}
+
+/// Groups holding `bonds` bonds.
+pub(crate) fn groups_for(bonds: usize) -> usize {
+    bonds.div_ceil(LANES)
+}
+
+/// Bond `k` of `groups`.
+#[inline(always)]
+pub(crate) fn bond_of<G: LaneGroup>(groups: &[G], k: usize) -> G::Bond {
+    groups[k / LANES].get(k % LANES)
+}
+
+/// Sets bond `k` of `groups`.
+#[inline(always)]
+pub(crate) fn set_bond<G: LaneGroup>(groups: &mut [G], k: usize, x: &G::Bond) {
+    groups[k / LANES].set(k % LANES, x)
+}
+
+/// The bonds `x` in groups, the last group padded with copies of the last
+/// bond (so padding lanes always hold a valid bond).
+pub(crate) fn to_groups<G: LaneGroup>(x: &[G::Bond]) -> Vec<G> {
+    let mut g = vec![G::default(); groups_for(x.len())];
+    for k in 0..g.len() * LANES {
+        set_bond(&mut g, k, &x[k.min(x.len() - 1)]);
+    }
+    g
+}
+
+/// The first `n` bonds of `groups`.
+pub(crate) fn from_groups<G: LaneGroup>(groups: &[G], n: usize) -> Vec<G::Bond> {
+    (0..n).map(|k| bond_of(groups, k)).collect()
+}
+
 /// The image shift `k` as `i8`, when `k` is a whole number in range.
 pub(crate) fn shift_i8(k: &Vec3) -> Option<[i8; 3]> {
     let c = |x: f64| (x.fract() == 0.0 && (-128.0..=127.0).contains(&x)).then_some(x as i8);
@@ -141,22 +215,22 @@ pub(crate) fn shift_i8(k: &Vec3) -> Option<[i8; 3]> {
 
 /// Splits public bonds into the engine's geometry and history; `None` when
 /// a shift is not a whole number in `−128..=127`.
-pub(crate) fn split_bonds(bonds: &[BondData]) -> Option<(Vec<BondGeom>, Vec<BondHist>)> {
+pub(crate) fn split_bonds(bonds: &[BondData]) -> Option<(Vec<BondGeom>, Vec<HistLanes>)> {
     let mut geom = Vec::with_capacity(bonds.len());
     for b in bonds {
         geom.push(BondGeom::new(b.i, b.j, b.l0, b.area, shift_i8(&b.shift)?));
     }
-    let hist = bonds
+    let hist: Vec<BondHist> = bonds
         .iter()
         .map(|b| BondHist::new(b.branch, b.shear))
         .collect();
-    Some((geom, hist))
+    Some((geom, to_groups(&hist)))
 }
 
 /// The public form of the engine's bonds.
-pub(crate) fn join_bonds(geom: &[BondGeom], hist: &[BondHist]) -> Vec<BondData> {
+pub(crate) fn join_bonds(geom: &[BondGeom], hist: &[HistLanes]) -> Vec<BondData> {
     geom.iter()
-        .zip(hist)
+        .zip(from_groups(hist, geom.len()))
         .map(|(g, h)| BondData {
             i: g.i,
             j: g.j,
@@ -277,7 +351,7 @@ pub(crate) fn bonds_from_network(
     numbering: &super::order::Numbering,
     s: &[Vec3],
     h: &crate::Mat3,
-) -> (Vec<BondGeom>, Vec<BondHist>) {
+) -> (Vec<BondGeom>, Vec<HistLanes>) {
     let n = network.bonds.len();
     let (mut geom, mut hist) = (Vec::with_capacity(n), Vec::with_capacity(n));
     for (k, &b) in numbering.bond_order.iter().enumerate() {
@@ -288,5 +362,5 @@ pub(crate) fn bonds_from_network(
         geom.push(BondGeom::new(i, j, l0, b.area, k.map(|k| k as i8)));
         hist.push(BondHist::new(branch, Vec3::zeros()));
     }
-    (geom, hist)
+    (geom, to_groups(&hist))
 }

@@ -11,7 +11,8 @@
 
 use super::{
     engine::Engine,
-    state::{BondGeom, BondHist, BondOut},
+    lanes::LANES,
+    state::{BondGeom, BondOut, HistLanes},
 };
 use crate::{kinematics::BondKinematics, law::BondLaw, Vec3};
 use std::mem::size_of;
@@ -39,7 +40,7 @@ impl<L: BondLaw> Engine<L> {
         let v3 = size_of::<Vec3>() as u64;
         let yade = u64::from(self.params.kinematics == BondKinematics::Yade);
         let per_bond = size_of::<BondGeom>()
-            + 2 * size_of::<BondHist>()
+            + 2 * size_of::<HistLanes>() / LANES
             + 2 * size_of::<L::State>()
             + size_of::<BondOut>();
         // s and ω gathered; with YADE's kinematics also the radii and the

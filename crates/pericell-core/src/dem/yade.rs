@@ -17,7 +17,7 @@
 
 use super::{
     kinematics::BondPartial,
-    state::{BondGeom, BondHist, BondOut},
+    state::{bond_of, set_bond, BondGeom, BondHist, BondOut, HistLanes},
 };
 use crate::{kinematics::BondKinematics, law::BondLaw, Mat3, Vec3};
 
@@ -32,12 +32,13 @@ pub(crate) struct YadePass<'a, L: BondLaw> {
     pub dt: f64,
 }
 
-/// Updates one chunk of bonds, writing `T_i` into `out` and `T_j` into
+/// Updates one chunk of bonds (whole lane groups of `hist`, the first
+/// `geom.len()` bonds used), writing `T_i` into `out` and `T_j` into
 /// `torque_j`.
 pub(crate) fn bond_chunk_yade<L: BondLaw>(
     p: &YadePass<'_, L>,
     geom: &[BondGeom],
-    hist: &mut [BondHist],
+    hist: &mut [HistLanes],
     states: &mut [L::State],
     out: &mut [BondOut],
     torque_j: &mut [Vec3],
@@ -45,13 +46,14 @@ pub(crate) fn bond_chunk_yade<L: BondLaw>(
     let prep = p.law.prepare();
     let mut sum = BondPartial::empty();
     let (mut intact, mut broken) = (0u64, 0u64);
-    for ((((g, hh), st), o), tj) in geom
+    for (b, (((g, st), o), tj)) in geom
         .iter()
-        .zip(hist.iter_mut())
         .zip(states.iter_mut())
         .zip(out.iter_mut())
         .zip(torque_j.iter_mut())
+        .enumerate()
     {
+        let hh = bond_of(hist, b);
         let (i, j) = (g.i as usize, g.j as usize);
         let (ri, rj) = (p.radius[i], p.radius[j]);
         let l = p.h * (p.s[j] - p.s[i] + g.shift_vec());
@@ -74,7 +76,7 @@ pub(crate) fn bond_chunk_yade<L: BondLaw>(
             torque: nf * mi,
         };
         *tj = nf * mj;
-        *hh = BondHist { branch: l, shear };
+        set_bond(hist, b, &BondHist { branch: l, shear });
         add_bond(&mut sum, &f, &l, g.area * g.l0, &r);
         let om = p.law.damage(st);
         intact += u64::from(om <= 0.0);
@@ -119,7 +121,10 @@ fn add_bond(s: &mut BondPartial, f: &Vec3, l: &Vec3, volume: f64, r: &crate::law
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::law::ElasticLaw;
+    use crate::{
+        dem::state::{to_groups, LaneGroup},
+        law::ElasticLaw,
+    };
 
     /// The fact sheet's single bond (r = 1, l0 = 2.8, E_b = 30 GPa,
     /// G_b = 6 GPa, A = π): YADE's shear strain for a transverse move of
@@ -137,8 +142,12 @@ mod tests {
         let g = [BondGeom::new(0, 1, l0, std::f64::consts::PI, [0, 0, 0])];
         let start = BondHist::new(Vec3::new(l0, 0.0, 0.0), Vec3::zeros());
         let run = |s: &[Vec3], w: &[Vec3], dt: f64| {
-            let (mut hh, mut st, mut o, mut tj) =
-                ([start], [()], [BondOut::default()], [Vec3::zeros()]);
+            let (mut hh, mut st, mut o, mut tj) = (
+                to_groups::<HistLanes>(&[start]),
+                [()],
+                [BondOut::default()],
+                [Vec3::zeros()],
+            );
             let p = YadePass {
                 law: &law,
                 h: &h,
@@ -148,7 +157,7 @@ mod tests {
                 dt,
             };
             bond_chunk_yade(&p, &g, &mut hh, &mut st, &mut o, &mut tj);
-            (hh[0].shear, o[0], tj[0])
+            (hh[0].get(0).shear, o[0], tj[0])
         };
         // A: sphere j moved by 1e-4 along y.
         let moved = [s0[0], s0[1] + Vec3::new(0.0, 1e-6, 0.0)];
