@@ -351,27 +351,30 @@ impl BondLaw for DamagePlasticLaw {
         eps_n: [f64; LANES],
         shear: &mut [[f64; LANES]; 3],
     ) -> LaneResponse {
-        let grows = |s: &DamageState, e: f64| {
-            e > s.kappa && s.omega < 1.0 && (e > self.eps0 || s.omega != 0.0)
-        };
-        if st.iter().zip(&eps_n).any(|(s, &e)| grows(s, e)) {
+        let eps = F(eps_n);
+        let kappa = F::from_fn(|k| st[k].kappa);
+        let omega = F::from_fn(|k| st[k].omega);
+        let (zero, one) = (F::splat(0.0), F::splat(1.0));
+        // The growth test of `update_prepared` in every lane.
+        let grows = eps.gt(kappa) & one.gt(omega) & (eps.gt(F::splat(self.eps0)) | omega.ne(zero));
+        if grows.any() {
             return update_each_lane(self, prep, st, eps_n, shear);
         }
         let e = F::splat(self.young);
-        let eps = F(eps_n);
-        let intact = F::splat(1.0) - F::from_fn(|k| st[k].omega);
-        let modulus = select(eps.gt(F::splat(0.0)), intact * e, e);
+        let intact = one - omega;
+        let modulus = select(eps.gt(zero), intact * e, e);
         let sn = modulus * eps;
         let stored_n = F::splat(0.5) * sn * eps;
         let sv = V::from_array(*shear).scale(F::splat(self.shear));
-        let radius = (F::splat(self.cohesion) * intact - sn * F::splat(prep.tan_friction))
-            .max(F::splat(0.0));
+        let radius =
+            (F::splat(self.cohesion) * intact - sn * F::splat(prep.tan_friction)).max(zero);
         let trial2 = sv.dot(&sv);
         if trial2.gt(radius * radius).any() && self.shear > 0.0 {
             return update_each_lane(self, prep, st, eps_n, shear);
         }
-        for (s, &e) in st.iter_mut().zip(&eps_n) {
-            s.kappa = if e > s.kappa { e } else { s.kappa };
+        let kappa = select(eps.gt(kappa), eps, kappa);
+        for (k, s) in st.iter_mut().enumerate() {
+            s.kappa = kappa.0[k];
         }
         let stored = stored_n + trial2 * F::splat(prep.half_inv_shear);
         LaneResponse {

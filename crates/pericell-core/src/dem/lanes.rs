@@ -57,13 +57,12 @@ impl F {
     }
     #[inline(always)]
     pub(crate) fn gt(self, o: F) -> Mask {
-        Mask(std::array::from_fn(|k| {
-            if self.0[k] > o.0[k] {
-                u64::MAX
-            } else {
-                0
-            }
-        }))
+        Mask::from_fn(|k| self.0[k] > o.0[k])
+    }
+    /// `!=` per lane (true where either is NaN, as the scalar `!=`).
+    #[inline(always)]
+    pub(crate) fn ne(self, o: F) -> Mask {
+        Mask::from_fn(|k| self.0[k] != o.0[k])
     }
     /// Sum of the lanes in lane order.
     #[inline(always)]
@@ -78,9 +77,30 @@ impl F {
 }
 
 impl Mask {
+    /// Lane `k` is `f(k)`.
+    #[inline(always)]
+    fn from_fn(mut f: impl FnMut(usize) -> bool) -> Mask {
+        Mask(std::array::from_fn(|k| if f(k) { u64::MAX } else { 0 }))
+    }
     #[inline(always)]
     pub(crate) fn any(self) -> bool {
         self.0.iter().any(|&m| m != 0)
+    }
+}
+
+impl std::ops::BitAnd for Mask {
+    type Output = Mask;
+    #[inline(always)]
+    fn bitand(self, o: Mask) -> Mask {
+        Mask(std::array::from_fn(|k| self.0[k] & o.0[k]))
+    }
+}
+
+impl std::ops::BitOr for Mask {
+    type Output = Mask;
+    #[inline(always)]
+    fn bitor(self, o: Mask) -> Mask {
+        Mask(std::array::from_fn(|k| self.0[k] | o.0[k]))
     }
 }
 
@@ -230,6 +250,13 @@ mod tests {
                 assert_eq!(s.0[k], if a[k].x > b[k].x { a[k].x } else { b[k].x });
             }
             assert_eq!(m.any(), (0..LANES).any(|k| a[k].x > b[k].x));
+            // Masks combine as the scalar conditions, NaN included.
+            let r = F::from_fn(|k| [0.0, f64::NAN, a[k].y, 1.0][k]);
+            let both = p.y.gt(r) & r.ne(F::splat(0.0)) | q.z.gt(p.z);
+            for k in 0..LANES {
+                let x = a[k].y > r.0[k] && r.0[k] != 0.0 || b[k].z > a[k].z;
+                assert_eq!(both.0[k] != 0, x, "lane {k}");
+            }
         }
     }
 }
