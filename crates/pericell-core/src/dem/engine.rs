@@ -82,8 +82,7 @@ pub struct Engine<L: BondLaw> {
     pub(crate) particles: Particles,
     /// Constant bond geometry, sorted as the network.
     pub(crate) bonds: Vec<BondGeom>,
-    /// Bond kinematic history, one per bond.
-    /// Kinematic histories, in groups of [`LANES`] bonds.
+    /// Bond kinematic histories, in groups of [`LANES`] bonds.
     pub(crate) hist: Vec<HistLanes>,
     pub(crate) states: Vec<L::State>,
     pub(crate) adjacency: Adjacency,
