@@ -192,12 +192,24 @@ pub(crate) fn set_bond<G: LaneGroup>(groups: &mut [G], k: usize, x: &G::Bond) {
     groups[k / LANES].set(k % LANES, x)
 }
 
-/// The bonds `x` in groups, the last group padded with copies of the last
-/// bond (so padding lanes always hold a valid bond).
-pub(crate) fn to_groups<G: LaneGroup>(x: &[G::Bond]) -> Vec<G> {
-    let mut g = vec![G::default(); groups_for(x.len())];
-    for k in 0..g.len() * LANES {
-        set_bond(&mut g, k, &x[k.min(x.len() - 1)]);
+/// The `n` bonds `bond(0), …, bond(n − 1)` in groups, the last group
+/// padded with copies of the last bond (so padding lanes always hold a
+/// valid bond). Built in place: no list of all bonds exists beside the
+/// groups, which would raise the peak memory of a start by a history per
+/// bond.
+pub(crate) fn groups_from<G: LaneGroup>(
+    n: usize,
+    mut bond: impl FnMut(usize) -> G::Bond,
+) -> Vec<G> {
+    let mut g = vec![G::default(); groups_for(n)];
+    for k in 0..n {
+        set_bond(&mut g, k, &bond(k));
+    }
+    if n > 0 {
+        let last = bond_of(&g, n - 1);
+        for k in n..g.len() * LANES {
+            set_bond(&mut g, k, &last);
+        }
     }
     g
 }
@@ -220,11 +232,10 @@ pub(crate) fn split_bonds(bonds: &[BondData]) -> Option<(Vec<BondGeom>, Vec<Hist
     for b in bonds {
         geom.push(BondGeom::new(b.i, b.j, b.l0, b.area, shift_i8(&b.shift)?));
     }
-    let hist: Vec<BondHist> = bonds
-        .iter()
-        .map(|b| BondHist::new(b.branch, b.shear))
-        .collect();
-    Some((geom, to_groups(&hist)))
+    let hist = groups_from(bonds.len(), |k| {
+        BondHist::new(bonds[k].branch, bonds[k].shear)
+    });
+    Some((geom, hist))
 }
 
 /// The public form of the engine's bonds.
@@ -353,14 +364,19 @@ pub(crate) fn bonds_from_network(
     h: &crate::Mat3,
 ) -> (Vec<BondGeom>, Vec<HistLanes>) {
     let n = network.bonds.len();
-    let (mut geom, mut hist) = (Vec::with_capacity(n), Vec::with_capacity(n));
-    for (k, &b) in numbering.bond_order.iter().enumerate() {
-        let b = &network.bonds[b as usize];
-        let (i, j, k) = numbering.internal_ends(k, b);
-        let branch = h * (s[j as usize] - s[i as usize] + crate::cell::shift_vec(k));
-        let l0 = branch.norm();
-        geom.push(BondGeom::new(i, j, l0, b.area, k.map(|k| k as i8)));
-        hist.push(BondHist::new(branch, Vec3::zeros()));
-    }
-    (geom, to_groups(&hist))
+    let mut geom = Vec::with_capacity(n);
+    let hist = groups_from(n, |k| {
+        let b = &network.bonds[numbering.bond_order[k] as usize];
+        let (i, j, shift) = numbering.internal_ends(k, b);
+        let branch = h * (s[j as usize] - s[i as usize] + crate::cell::shift_vec(shift));
+        geom.push(BondGeom::new(
+            i,
+            j,
+            branch.norm(),
+            b.area,
+            shift.map(|k| k as i8),
+        ));
+        BondHist::new(branch, Vec3::zeros())
+    });
+    (geom, hist)
 }

@@ -122,7 +122,7 @@ fn add_bond(s: &mut BondPartial, f: &Vec3, l: &Vec3, volume: f64, r: &crate::law
 mod tests {
     use super::*;
     use crate::{
-        dem::state::{to_groups, LaneGroup},
+        dem::state::{groups_from, LaneGroup},
         law::ElasticLaw,
     };
 
@@ -143,7 +143,7 @@ mod tests {
         let start = BondHist::new(Vec3::new(l0, 0.0, 0.0), Vec3::zeros());
         let run = |s: &[Vec3], w: &[Vec3], dt: f64| {
             let (mut hh, mut st, mut o, mut tj) = (
-                to_groups::<HistLanes>(&[start]),
+                groups_from::<HistLanes>(1, |_| start),
                 [()],
                 [BondOut::default()],
                 [Vec3::zeros()],
