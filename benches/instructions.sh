@@ -9,7 +9,8 @@
 # two builds of the bond and particle passes. It is not a time; divide the
 # cycles per bond of a timed `pericell bench` by it for the instructions per
 # cycle. Needs valgrind (Debian: apt-get install valgrind) and a release
-# build (cargo build --release -p pericell); takes about a minute.
+# build (cargo build --release -p pericell); takes about ten seconds on the
+# bundled cell.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 steps="${STEPS:-200}"

@@ -194,9 +194,10 @@ pub(crate) fn set_bond<G: LaneGroup>(groups: &mut [G], k: usize, x: &G::Bond) {
 
 /// The `n` bonds `bond(0), …, bond(n − 1)` in groups, the last group
 /// padded with copies of the last bond (so padding lanes always hold a
-/// valid bond). Built in place: no list of all bonds exists beside the
-/// groups, which would raise the peak memory of a start by a history per
-/// bond.
+/// valid bond). `bond` is called once per bond, in order (a caller may
+/// build a list beside it). Built in place: no list of all bonds exists
+/// beside the groups, which would raise the peak memory of a start by a
+/// history per bond.
 pub(crate) fn groups_from<G: LaneGroup>(
     n: usize,
     mut bond: impl FnMut(usize) -> G::Bond,
