@@ -20,7 +20,11 @@ fn slurm_up() -> bool {
         .output()
         .is_ok_and(|o| {
             let states = String::from_utf8_lossy(&o.stdout);
-            o.status.success() && ["idle", "mix", "alloc"].iter().any(|s| states.contains(s))
+            // A node finishing another test's job reads `completing`: up.
+            o.status.success()
+                && ["idle", "mix", "alloc", "completing"]
+                    .iter()
+                    .any(|s| states.contains(s))
         });
     if !up {
         assert!(
