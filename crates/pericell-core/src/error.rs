@@ -72,4 +72,12 @@ pub enum CoreError {
     /// A checkpoint does not fit the engine it is restored into.
     #[error("invalid checkpoint: {0}")]
     InvalidCheckpoint(String),
+    /// An instruction set level this CPU cannot run.
+    #[error("this CPU cannot run the `{requested}` engine passes; its best is `{best}`")]
+    UnsupportedSimd {
+        /// The level asked for.
+        requested: &'static str,
+        /// The best level the CPU has.
+        best: &'static str,
+    },
 }

@@ -35,6 +35,9 @@ pub struct BenchCase {
     pub steps: usize,
     /// Worker threads.
     pub threads: usize,
+    /// The instruction set level the engine's passes ran on
+    /// (`pericell_core::dem::simd`).
+    pub simd: &'static str,
     /// Whether the mixed controller drove the cell.
     pub controller: bool,
     /// Wall time of the timed steps (s).
@@ -232,6 +235,7 @@ fn time_cases<L: BondLaw + Clone>(
             bonds: nbonds,
             steps,
             threads,
+            simd: pericell_core::dem::simd().name(),
             controller,
             seconds,
             bond_updates_per_second: ups,

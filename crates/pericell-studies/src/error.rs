@@ -199,6 +199,7 @@ fn io_kind(io: &IoError) -> &'static str {
 fn core_kind(c: &CoreError) -> &'static str {
     match c {
         CoreError::TooLarge { .. } => "resources",
+        CoreError::UnsupportedSimd { .. } => "input",
         CoreError::Unstable { .. } | CoreError::NotRelaxed { .. } => "unstable",
         _ => "model",
     }

@@ -1,6 +1,7 @@
 //! `pericell bench`: DEM engine throughput and memory figures.
 
 use crate::progress;
+use pericell_core::dem::{set_simd, simd, SimdLevel};
 use pericell_studies::bench::{bench, bench_model, BenchPacking};
 use std::path::PathBuf;
 
@@ -20,13 +21,34 @@ pub struct BenchArgs {
     /// Steps timed per case.
     #[arg(long, default_value_t = 500)]
     steps: usize,
+    /// Instruction set of the engine's passes (`portable`, `avx2`,
+    /// `avx512`; default: the best this CPU has). Results are bitwise the
+    /// same at every level; only the speed differs.
+    #[arg(long)]
+    simd: Option<String>,
     /// Print one JSON object on stdout.
     #[arg(long)]
     json: bool,
 }
 
+/// Runs the engine on `--simd`'s level, if given.
+fn choose_simd(name: Option<&str>) -> anyhow::Result<()> {
+    let Some(name) = name else { return Ok(()) };
+    let names = || {
+        SimdLevel::available()
+            .iter()
+            .map(|l| l.name())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let level = SimdLevel::from_name(name)
+        .ok_or_else(|| anyhow::anyhow!("--simd {name}: unknown level; this CPU has {}", names()))?;
+    set_simd(level).map_err(|e| anyhow::anyhow!("--simd {name}: {e}; it has {}", names()))
+}
+
 pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     anyhow::ensure!(args.steps > 0, "--steps must be positive");
+    choose_simd(args.simd.as_deref())?;
     let model = bench_model(&args.law)?;
     let sources: Vec<BenchPacking> = if args.packing.is_empty() {
         args.particles
@@ -52,7 +74,13 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         return Ok(());
     }
     let cells: Vec<String> = all.iter().step_by(2).map(|c| c.packing.clone()).collect();
-    println!("law {}; cells: {}", args.law, cells.join(", "));
+    println!(
+        "law {}; SIMD {} (this CPU: {}); cells: {}",
+        args.law,
+        simd().name(),
+        SimdLevel::best().name(),
+        cells.join(", ")
+    );
     println!(
         "{:>9} {:>9} {:>6} {:>7} {:>10} {:>9} {:>12} {:>12} {:>10} {:>8} {:>11} {:>6}",
         "particles",

@@ -163,7 +163,19 @@ fn on_interrupt() {
     }
 }
 
+/// Output piped into a reader that stops early (`pericell … | head`) ends
+/// the process quietly, as it does other command-line tools, instead of
+/// making `println!` panic. pericell writes to no other pipe or socket.
+fn default_sigpipe() {
+    #[cfg(unix)]
+    // SAFETY: restoring a signal's default action, before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() {
+    default_sigpipe();
     tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_env("PERICELL_LOG")

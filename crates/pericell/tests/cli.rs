@@ -378,25 +378,34 @@ fn bench_times_a_packing_file_with_either_law() {
         env!("CARGO_MANIFEST_DIR"),
         "/../../examples/packing-2000.txt"
     );
-    for law in ["damage-plastic", "yade-cpm"] {
-        let out = pericell()
-            .args([
-                "bench",
-                "--packing",
-                packing,
-                "--law",
-                law,
-                "--steps",
-                "3",
-                "--json",
-            ])
-            .output()
-            .unwrap();
+    // The portable level exists on every CPU; by default the best runs.
+    for (law, simd) in [
+        ("damage-plastic", None),
+        ("yade-cpm", None),
+        ("damage-plastic", Some("portable")),
+    ] {
+        let mut args = vec![
+            "bench",
+            "--packing",
+            packing,
+            "--law",
+            law,
+            "--steps",
+            "3",
+            "--json",
+        ];
+        args.extend(simd.iter().flat_map(|l| ["--simd", l]));
+        let out = pericell().args(&args).output().unwrap();
         let v = json(&out);
         let cases = v["cases"].as_array().unwrap();
         assert_eq!(cases.len(), 2, "plain and with the controller");
         for c in cases {
             assert_eq!(c["law"], law);
+            let level = c["simd"].as_str().unwrap();
+            assert!(["portable", "avx2", "avx512"].contains(&level), "{level}");
+            if let Some(l) = simd {
+                assert_eq!(level, l);
+            }
             assert_eq!(c["particles"], 2000);
             assert_eq!(c["bonds"], 14833, "the bundled cell at I_r 1.5");
             assert!(c["bond_updates_per_second"].as_f64().unwrap() > 0.0);
@@ -409,6 +418,10 @@ fn bench_times_a_packing_file_with_either_law() {
             vec!["--packing", "/nonexistent/p.txt"],
             "/nonexistent/p.txt",
         ),
+        (
+            vec!["--simd", "avx1"],
+            "--simd avx1: unknown level; this CPU has portable",
+        ),
     ] {
         let out = pericell().arg("bench").args(&args).output().unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
@@ -416,6 +429,26 @@ fn bench_times_a_packing_file_with_either_law() {
         assert!(err.starts_with("error: ") && err.contains(needle), "{err}");
         assert_eq!(err.trim_end().lines().count(), 1, "{err}");
     }
+}
+
+/// Output piped into a reader that has gone (`pericell … | head`) ends
+/// the run quietly: no panic, no message.
+#[test]
+#[cfg(unix)]
+fn a_closed_pipe_ends_the_output_quietly() {
+    use std::os::unix::process::ExitStatusExt;
+    // A pipe whose reader is closed before the run starts.
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let out = pericell()
+        .args(["schema", "config"])
+        .stdout(writer)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    // SIGPIPE (13 on Linux and the BSDs), as for `cat` or `grep`.
+    assert_eq!(out.status.signal(), Some(13), "{err}");
 }
 
 /// The calibration in YADE mode on a 300-sphere cell: it converges (f_c of

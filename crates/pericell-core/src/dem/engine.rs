@@ -9,6 +9,7 @@ use super::{
     lanes::LANES,
     order::Numbering,
     params::{DemParams, TimestepRule},
+    simd::SimdLevel,
     state::{
         bonds_from_network, groups_for, join_bonds, Adjacency, BondData, BondGeom, BondHist,
         BondOut, HistLanes, LaneGroup, Particles, Scratch,
@@ -519,8 +520,9 @@ impl<L: BondLaw> Engine<L> {
         // it was just set by the user.
         let rot_dt = if self.fresh_velocities { 0.0 } else { dt };
         self.fresh_velocities = false;
+        let level = super::simd::simd();
         // 1. Bonds (kinematics, law, forces) in fixed chunks.
-        let bp = self.bond_pass(&h, rot_dt);
+        let bp = self.bond_pass(level, &h, rot_dt);
         if !bp.finite {
             return Err(CoreError::Unstable {
                 step: self.steps,
@@ -569,7 +571,7 @@ impl<L: BondLaw> Engine<L> {
                         inertia,
                         kick,
                     };
-                    particle_chunk(chunk, &gather)
+                    particle_chunk(level, chunk, &gather)
                 })
                 .collect::<Vec<_>>()
         });
@@ -664,7 +666,7 @@ impl<L: BondLaw> Engine<L> {
     /// Bond kinematics, law and forces of every bond at the cell `h`, in
     /// fixed chunks; one contiguous run of chunks per thread, so each
     /// thread keeps the same bonds step after step (in its own cache).
-    fn bond_pass(&mut self, h: &Mat3, rot_dt: f64) -> BondPartial {
+    fn bond_pass(&mut self, level: SimdLevel, h: &Mat3, rot_dt: f64) -> BondPartial {
         let runs = rayon::current_num_threads();
         let cuts = run_bounds(self.bonds.len(), runs);
         // The same cuts in lane groups (a cut is a whole number of chunks,
@@ -715,7 +717,7 @@ impl<L: BondLaw> Engine<L> {
                 .zip(b.chunks_mut(CHUNK / LANES))
                 .zip(st.chunks_mut(CHUNK))
                 .zip(o.chunks_mut(CHUNK))
-                .map(|(((g, b), st), o)| bond_chunk(law, h, s, w, rot_dt, g, b, st, o))
+                .map(|(((g, b), st), o)| bond_chunk(level, law, h, s, w, rot_dt, g, b, st, o))
                 .collect::<Vec<_>>()
         });
         merge_partials(&partials)

@@ -13,12 +13,12 @@
 //! rather than to `O(ω² dt²)`. The damping dissipation of step `n` is
 //! `−dt F_d·(v_{n−½} + v_{n+½})/2`.
 
+use super::simd::{dispatch, SimdLevel};
 use super::{
     params::DampingSign,
     state::{Adjacency, BondOut},
 };
 use crate::{Mat3, Vec3};
-use multiversion::multiversion;
 
 /// Sums of one chunk of particles.
 #[derive(Debug, Clone, Copy, Default)]
@@ -79,10 +79,33 @@ pub(crate) struct Gather<'a> {
     pub sign: DampingSign,
 }
 
-/// Gathers, damps and integrates one chunk of particles (compiled for
-/// AVX2 too, used where the CPU has it; bitwise the same results).
-#[multiversion(targets("x86_64+avx2"))]
-pub(crate) fn particle_chunk(c: ParticleChunk<'_>, g: &Gather<'_>) -> ParticlePartial {
+/// Gathers, damps and integrates one chunk of particles, compiled for
+/// `level` (see `dem::simd`; bitwise the same results at every level).
+pub(crate) fn particle_chunk(
+    level: SimdLevel,
+    c: ParticleChunk<'_>,
+    g: &Gather<'_>,
+) -> ParticlePartial {
+    dispatch!(
+        level,
+        particle_chunk_portable,
+        particle_chunk_avx2,
+        particle_chunk_avx512,
+        (c, g)
+    )
+}
+
+/// [`particle_chunk_portable`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn particle_chunk_avx2(c: ParticleChunk<'_>, g: &Gather<'_>) -> ParticlePartial {
+    particle_chunk_portable(c, g)
+}
+
+/// [`particle_chunk_portable`] compiled for AVX-512.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,avx512f,avx512vl,avx512dq")]
+unsafe fn particle_chunk_avx512(c: ParticleChunk<'_>, g: &Gather<'_>) -> ParticlePartial {
     particle_chunk_portable(c, g)
 }
 
@@ -151,8 +174,8 @@ mod tests {
     use super::*;
     use crate::rng::{RandomStream, Stream};
 
-    /// The dispatched pass (AVX2 where the CPU has it) equals the portable
-    /// one bitwise, and a particle's force is its `i`-side bonds' forces
+    /// The pass at every level the CPU has equals the portable one
+    /// bitwise, and a particle's force is its `i`-side bonds' forces
     /// minus its `j`-side ones.
     #[test]
     fn dispatched_pass_is_the_portable_one() {
@@ -196,7 +219,7 @@ mod tests {
             lambda,
             sign,
         };
-        let run = |portable: bool, sign: DampingSign| {
+        let run = |level: SimdLevel, sign: DampingSign| {
             let (mut s, mut v, mut w) = (s.clone(), v.clone(), w.clone());
             let c = ParticleChunk {
                 first: 0,
@@ -207,19 +230,18 @@ mod tests {
                 inertia: &inertia,
                 kick: &kick,
             };
-            let p = if portable {
-                particle_chunk_portable(c, &gather(0.3, sign))
-            } else {
-                particle_chunk(c, &gather(0.3, sign))
-            };
+            let p = particle_chunk(level, c, &gather(0.3, sign));
             (format!("{p:?}"), s, v, w)
         };
         for sign in [DampingSign::HalfStep, DampingSign::Predicted] {
-            assert_eq!(run(true, sign), run(false, sign));
+            let portable = run(SimdLevel::Portable, sign);
+            for level in SimdLevel::available() {
+                assert_eq!(run(level, sign), portable, "{level:?}");
+            }
         }
         assert_ne!(
-            run(true, DampingSign::HalfStep),
-            run(true, DampingSign::Predicted),
+            run(SimdLevel::Portable, DampingSign::HalfStep),
+            run(SimdLevel::Portable, DampingSign::Predicted),
             "the sign rule matters"
         );
         // Undamped, v1 − v0 = F dt/m with F = Σ_i f − Σ_j f.
@@ -233,7 +255,7 @@ mod tests {
             inertia: &inertia,
             kick: &kick,
         };
-        particle_chunk(c, &gather(0.0, DampingSign::HalfStep));
+        particle_chunk(SimdLevel::best(), c, &gather(0.0, DampingSign::HalfStep));
         for p in 0..n {
             let f: Vec3 = ends
                 .iter()

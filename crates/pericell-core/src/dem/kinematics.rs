@@ -18,6 +18,7 @@
 //! The bonds' history is stored in groups of [`LANES`] (`HistLanes`), so
 //! it is read and written as whole rows of lanes.
 
+use super::simd::{dispatch, SimdLevel};
 #[cfg(test)]
 use super::state::BondData;
 use super::{
@@ -25,7 +26,6 @@ use super::{
     state::{BondGeom, BondOut, HistLanes, LaneGroup},
 };
 use crate::{law::BondLaw, Mat3, Vec3};
-use multiversion::multiversion;
 
 /// Sums of one chunk of bonds.
 #[derive(Debug, Clone, Copy, Default)]
@@ -201,13 +201,54 @@ struct Pass<'a, L: BondLaw> {
 /// The work is split into phases over batches of [`BATCH`] bonds
 /// (kinematics, shear carry, law, forces), the arithmetic [`LANES`] bonds
 /// at a time; every bond sees exactly the operations of the one-bond form
-/// (see the `reference` test). Where the CPU has AVX2 the same operations
-/// run four lanes per instruction (no FMA: every product and sum is
-/// rounded as in the portable code), so results are bitwise equal either
-/// way.
-#[multiversion(targets("x86_64+avx2"))]
+/// (see the `reference` test). It runs compiled for `level` (see
+/// `dem::simd`: no FMA, every product and sum rounded as in the portable
+/// code), so results are bitwise equal at every level.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn bond_chunk<L: BondLaw>(
+    level: SimdLevel,
+    law: &L,
+    h: &Mat3,
+    s: &[Vec3],
+    w: &[Vec3],
+    dt: f64,
+    geom: &[BondGeom],
+    hist: &mut [HistLanes],
+    states: &mut [L::State],
+    out: &mut [BondOut],
+) -> BondPartial {
+    dispatch!(
+        level,
+        bond_chunk_lanes,
+        bond_chunk_avx2,
+        bond_chunk_avx512,
+        (law, h, s, w, dt, geom, hist, states, out)
+    )
+}
+
+/// [`bond_chunk_lanes`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn bond_chunk_avx2<L: BondLaw>(
+    law: &L,
+    h: &Mat3,
+    s: &[Vec3],
+    w: &[Vec3],
+    dt: f64,
+    geom: &[BondGeom],
+    hist: &mut [HistLanes],
+    states: &mut [L::State],
+    out: &mut [BondOut],
+) -> BondPartial {
+    bond_chunk_lanes(law, h, s, w, dt, geom, hist, states, out)
+}
+
+/// [`bond_chunk_lanes`] compiled for AVX-512.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,avx512f,avx512vl,avx512dq")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn bond_chunk_avx512<L: BondLaw>(
     law: &L,
     h: &Mat3,
     s: &[Vec3],
@@ -474,7 +515,7 @@ mod tests {
             let w: Vec<Vec3> = (0..n)
                 .map(|_| Vec3::new(u(wscale), u(wscale), u(wscale)))
                 .collect();
-            let mut bonds: Vec<BondData> = (0..count)
+            let bonds: Vec<BondData> = (0..count)
                 .map(|k| {
                     let i = (k * 7) % n;
                     let j = (i + 1 + (k * 13) % (n - 1)) % n;
@@ -499,7 +540,7 @@ mod tests {
                     }
                 })
                 .collect();
-            let mut states: Vec<DamageState> = (0..count)
+            let states: Vec<DamageState> = (0..count)
                 .map(|k| match k % 4 {
                     0 => DamageState::default(),
                     1 => DamageState {
@@ -519,34 +560,29 @@ mod tests {
                     },
                 })
                 .collect();
-            let mut out = vec![BondOut::default(); count];
+            let out = vec![BondOut::default(); count];
             let (mut b2, mut s2, mut o2) = (bonds.clone(), states.clone(), out.clone());
-            let (geom, mut hist) = split_bonds(&bonds).unwrap();
-            // The portable lanes (SSE2 here), next to the dispatched ones
-            // (AVX2 where the CPU has it).
-            let (mut h3, mut s3, mut o3) = (hist.clone(), states.clone(), out.clone());
+            let (geom, hist) = split_bonds(&bonds).unwrap();
+            // Every level this CPU has (the portable one is SSE2 here),
+            // each on its own copy of the state.
+            let mut runs: Vec<_> = SimdLevel::available()
+                .into_iter()
+                .map(|l| (l, hist.clone(), states.clone(), out.clone()))
+                .collect();
             for _ in 0..3 {
-                let p3 = bond_chunk_lanes(&law, &h, &s, &w, dt, &geom, &mut h3, &mut s3, &mut o3);
-                let p = bond_chunk(
-                    &law,
-                    &h,
-                    &s,
-                    &w,
-                    dt,
-                    &geom,
-                    &mut hist,
-                    &mut states,
-                    &mut out,
-                );
-                bonds = join_bonds(&geom, &hist);
                 let q = bond_chunk_reference(&law, &h, &s, &w, dt, &mut b2, &mut s2, &mut o2);
-                assert_eq!(format!("{p:?}"), format!("{q:?}"), "case {case}");
-                assert_eq!(format!("{bonds:?}"), format!("{b2:?}"), "case {case}");
-                assert_eq!(format!("{states:?}"), format!("{s2:?}"), "case {case}");
-                assert_eq!(format!("{out:?}"), format!("{o2:?}"), "case {case}");
-                assert_eq!(format!("{p3:?}"), format!("{q:?}"), "case {case}");
-                assert_eq!(join_bonds(&geom, &h3), b2, "case {case}");
-                assert_eq!((&s3, &o3), (&s2, &o2), "case {case}");
+                for (level, hist, states, out) in &mut runs {
+                    let p = bond_chunk(*level, &law, &h, &s, &w, dt, &geom, hist, states, out);
+                    let at = format!("case {case}, {level:?}");
+                    assert_eq!(format!("{p:?}"), format!("{q:?}"), "{at}");
+                    assert_eq!(
+                        format!("{:?}", join_bonds(&geom, hist)),
+                        format!("{b2:?}"),
+                        "{at}"
+                    );
+                    assert_eq!(format!("{states:?}"), format!("{s2:?}"), "{at}");
+                    assert_eq!(format!("{out:?}"), format!("{o2:?}"), "{at}");
+                }
             }
         }
     }

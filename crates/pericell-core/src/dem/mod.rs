@@ -30,6 +30,7 @@ pub mod kinematics;
 pub(crate) mod lanes;
 pub(crate) mod order;
 pub mod params;
+pub mod simd;
 pub mod state;
 pub mod timestep;
 pub mod traffic;
@@ -44,6 +45,7 @@ pub use elastic::{affine_stiffness, dynamic_stiffness, StiffnessParams};
 pub use energy::Energies;
 pub use engine::{on_pool, BondCounts, Engine, StepReport};
 pub use params::{DampingSign, DemParams, TimestepRule};
+pub use simd::{set_simd, simd, SimdLevel};
 pub use traffic::Traffic;
 
 /// Fixed chunk length of every parallel pass; it, not the thread count,
