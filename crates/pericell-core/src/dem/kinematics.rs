@@ -12,9 +12,10 @@
 //! of a pair thus gives no strain.
 //!
 //! The pass runs [`LANES`] bonds side by side (see `dem::lanes`); the
-//! chunk sums are kept per lane (bond `m` of a chunk in lane `m mod LANES`,
-//! in bond order) and the lanes added in order at the end, so they depend
-//! on the fixed chunks only, not on threads or on the instruction set.
+//! chunk sums are kept in four running sums (bond `m` of a chunk in sum
+//! `m mod 4`, in bond order, whatever the lane width) added in order at
+//! the end, so they depend on the fixed chunks only, not on threads, the
+//! instruction set or the lane width.
 //! The bonds' history is stored in groups of [`LANES`] (`HistLanes`), so
 //! it is read and written as whole rows of lanes.
 
@@ -74,14 +75,42 @@ impl BondPartial {
     }
 }
 
+/// Lanes of the chunk sums: bond `m` of a chunk adds to lane
+/// `m mod SUM_LANES`, in bond order. Fixed whatever [`LANES`] is, so the
+/// sums (and every result through them) do not depend on the lane width.
+const SUM_LANES: usize = 4;
+const _: () = assert!(LANES.is_multiple_of(SUM_LANES));
+
+/// [`SUM_LANES`] running sums.
+#[derive(Debug, Clone, Copy, Default)]
+struct Acc([f64; SUM_LANES]);
+
+impl Acc {
+    /// Adds the lanes of `v` in lane order: lane `k` to sum `k mod
+    /// SUM_LANES`, the first [`SUM_LANES`] lanes before the next.
+    #[inline(always)]
+    fn add(&mut self, v: F) {
+        for part in v.0.chunks_exact(SUM_LANES) {
+            for (a, x) in self.0.iter_mut().zip(part) {
+                *a += x;
+            }
+        }
+    }
+
+    /// The sums added in lane order.
+    fn sum(&self) -> f64 {
+        self.0[1..].iter().fold(self.0[0], |a, b| a + b)
+    }
+}
+
 /// The per-lane sums of a chunk.
 #[derive(Debug, Clone, Copy, Default)]
 struct LaneSums {
-    virial: [F; 6],
-    stored: F,
-    damage: F,
-    plastic: F,
-    force_sum: F,
+    virial: [Acc; 6],
+    stored: Acc,
+    damage: Acc,
+    plastic: Acc,
+    force_sum: Acc,
     max_length: F,
 }
 
@@ -91,7 +120,7 @@ impl LaneSums {
     fn finish(&self, bonds: usize, (intact, broken): (u64, u64)) -> BondPartial {
         let force_sum = self.force_sum.sum();
         BondPartial {
-            virial: self.virial.map(F::sum),
+            virial: self.virial.map(|a| a.sum()),
             stored: self.stored.sum(),
             damage: self.damage.sum(),
             plastic: self.plastic.sum(),
@@ -395,13 +424,13 @@ fn batch<L: BondLaw>(
             half * (f.x * l.y + f.y * l.x),
         ];
         for (acc, v) in sums.virial.iter_mut().zip(virial) {
-            *acc = *acc + v;
+            acc.add(v);
         }
         let vol = area * F::from_fn(|m| g[m].l0);
-        sums.stored = sums.stored + x.stored * vol;
-        sums.damage = sums.damage + x.damage * vol;
-        sums.plastic = sums.plastic + x.plastic * vol;
-        sums.force_sum = sums.force_sum + f.dot(&f).sqrt();
+        sums.stored.add(x.stored * vol);
+        sums.damage.add(x.damage * vol);
+        sums.plastic.add(x.plastic * vol);
+        sums.force_sum.add(f.dot(&f).sqrt());
         sums.max_length = sums.max_length.max(x.len);
         *hh = HistLanes {
             branch: l.to_array(),
@@ -431,7 +460,7 @@ pub(crate) fn bond_chunk_reference<L: BondLaw>(
     out: &mut [BondOut],
 ) -> BondPartial {
     // Per lane: virial (6), stored, damage, plastic, Σ|f|, longest branch.
-    let mut acc = [[0.0f64; 11]; LANES];
+    let mut acc = [[0.0f64; 11]; SUM_LANES];
     let prep = law.prepare();
     for (m, ((b, st), o)) in bonds
         .iter_mut()
@@ -459,7 +488,7 @@ pub(crate) fn bond_chunk_reference<L: BondLaw>(
         b.shear = shear;
         *o = BondOut { force: f, torque };
         let vol = b.area * b.l0;
-        let a = &mut acc[m % LANES];
+        let a = &mut acc[m % SUM_LANES];
         a[0] += f.x * l.x;
         a[1] += f.y * l.y;
         a[2] += f.z * l.z;

@@ -64,11 +64,6 @@ impl F {
     pub(crate) fn ne(self, o: F) -> Mask {
         Mask::from_fn(|k| self.0[k] != o.0[k])
     }
-    /// Sum of the lanes in lane order.
-    #[inline(always)]
-    pub(crate) fn sum(self) -> f64 {
-        self.0[1..].iter().fold(self.0[0], |a, b| a + b)
-    }
     /// Largest lane (`f64::max` in lane order).
     #[inline(always)]
     pub(crate) fn max_lane(self) -> f64 {
