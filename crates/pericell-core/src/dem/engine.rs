@@ -14,6 +14,7 @@ use super::{
         bonds_from_network, groups_for, join_bonds, Adjacency, BondData, BondGeom, BondHist,
         BondOut, HistLanes, LaneGroup, Particles, Scratch,
     },
+    sweep::SweepPlan,
     timestep::{critical_time_step_of, p_wave_time_step},
     yade::{bond_chunk_yade, YadePass},
     CHUNK,
@@ -174,6 +175,33 @@ fn merge_partials(partials: &[Vec<BondPartial>]) -> BondPartial {
         bp.merge(p);
     }
     bp
+}
+
+/// What the particle pass reads besides the particles.
+fn gather<'a>(
+    adj: &'a Adjacency,
+    scratch: &'a Scratch,
+    params: &DemParams,
+    h_inv: &'a Mat3,
+    dt: f64,
+) -> Gather<'a> {
+    Gather {
+        adj,
+        out: &scratch.bond_out,
+        torque_j: (params.kinematics == BondKinematics::Yade).then_some(&scratch.torque_j[..]),
+        h_inv,
+        dt,
+        lambda: params.damping,
+        sign: params.damping_sign,
+    }
+}
+
+/// The error of a step whose bond forces are not all finite.
+fn unstable_bond(step: u64) -> CoreError {
+    CoreError::Unstable {
+        step,
+        reason: "a bond force is not finite".into(),
+    }
 }
 
 fn matrix_from_voigt_sym(v: &[f64; 6]) -> Mat3 {
@@ -521,66 +549,23 @@ impl<L: BondLaw> Engine<L> {
         let rot_dt = if self.fresh_velocities { 0.0 } else { dt };
         self.fresh_velocities = false;
         let level = super::simd::simd();
-        // 1. Bonds (kinematics, law, forces) in fixed chunks.
-        let bp = self.bond_pass(level, &h, rot_dt);
-        if !bp.finite {
-            return Err(CoreError::Unstable {
-                step: self.steps,
-                reason: "a bond force is not finite".into(),
-            });
-        }
-        // 2. Particles: gather, damp, integrate.
-        let runs = rayon::current_num_threads();
+        // 1. Bonds (kinematics, law, forces) in fixed chunks; 2. particles:
+        // gather, damp, integrate. On one thread as one sweep.
         self.scratch.refresh_kicks(&self.particles, dt);
-        let gather = Gather {
-            adj: &self.adjacency,
-            out: &self.scratch.bond_out,
-            torque_j: (self.params.kinematics == BondKinematics::Yade)
-                .then_some(&self.scratch.torque_j[..]),
-            h_inv: &h_inv,
-            dt,
-            lambda: self.params.damping,
-            sign: self.params.damping_sign,
+        let (bp, ps) = match self.sweep_plan() {
+            Some(plan) if rayon::current_num_threads() == 1 => {
+                self.sweep(&plan, level, &h, &h_inv, rot_dt)
+            }
+            _ => {
+                let bp = self.bond_pass(level, &h, rot_dt);
+                if !bp.finite {
+                    return Err(unstable_bond(self.steps));
+                }
+                (bp, self.particle_pass(level, &h_inv))
+            }
         };
-        let kick = &self.scratch.kick;
-        let pt = &mut self.particles;
-        let cuts = run_bounds(pt.s.len(), runs);
-        let part_runs: Vec<_> = split_runs(&mut pt.s, &cuts)
-            .into_iter()
-            .zip(split_runs(&mut pt.v, &cuts))
-            .zip(split_runs(&mut pt.w, &cuts))
-            .zip(cuts.windows(2))
-            .collect();
-        let (mass, inertia) = (&pt.mass, &pt.inertia);
-        let pp = parallel_runs(part_runs, |(((s, v), w), r)| {
-            let range = r[0]..r[1];
-            s.chunks_mut(CHUNK)
-                .zip(v.chunks_mut(CHUNK))
-                .zip(w.chunks_mut(CHUNK))
-                .zip(mass[range.clone()].chunks(CHUNK))
-                .zip(inertia[range.clone()].chunks(CHUNK))
-                .zip(kick[range].chunks(CHUNK))
-                .enumerate()
-                .map(|(c, (((((s, v), w), mass), inertia), kick))| {
-                    let chunk = ParticleChunk {
-                        first: r[0] + c * CHUNK,
-                        s,
-                        v,
-                        w,
-                        mass,
-                        inertia,
-                        kick,
-                    };
-                    particle_chunk(level, chunk, &gather)
-                })
-                .collect::<Vec<_>>()
-        });
-        let mut ps = ParticlePartial {
-            finite: true,
-            ..Default::default()
-        };
-        for p in pp.iter().flatten() {
-            ps.merge(p);
+        if !bp.finite {
+            return Err(unstable_bond(self.steps));
         }
         if !ps.finite {
             return Err(CoreError::Unstable {
@@ -661,6 +646,130 @@ impl<L: BondLaw> Engine<L> {
             },
             dt,
         })
+    }
+
+    /// The plan of the one-thread sweep, made at the first step (the bonds
+    /// never change order); `None` with YADE's kinematics (their `j`-side
+    /// torques take the two-pass step) or bonds not in sweep order.
+    fn sweep_plan(&mut self) -> Option<SweepPlan> {
+        if self.params.kinematics == BondKinematics::Yade {
+            return None;
+        }
+        if self.scratch.sweep.is_none() {
+            self.scratch.sweep = SweepPlan::new(&self.bonds, self.particles.len());
+        }
+        self.scratch.sweep.clone()
+    }
+
+    /// Gathers, damps and integrates particle chunk `q` (particles
+    /// `[qC, (q+1)C)`) from the bond forces in scratch.
+    fn move_particle_chunk(&mut self, level: SimdLevel, q: usize, h_inv: &Mat3) -> ParticlePartial {
+        let gather = gather(&self.adjacency, &self.scratch, &self.params, h_inv, self.dt);
+        let pt = &mut self.particles;
+        let r = q * CHUNK..((q + 1) * CHUNK).min(pt.s.len());
+        let chunk = ParticleChunk {
+            first: r.start,
+            s: &mut pt.s[r.clone()],
+            v: &mut pt.v[r.clone()],
+            w: &mut pt.w[r.clone()],
+            mass: &pt.mass[r.clone()],
+            inertia: &pt.inertia[r.clone()],
+            kick: &self.scratch.kick[r],
+        };
+        particle_chunk(level, chunk, &gather)
+    }
+
+    /// Both passes on one thread as one sweep (`dem::sweep`): the same
+    /// chunks, sums and results as [`Self::bond_pass`] then
+    /// [`Self::particle_pass`].
+    fn sweep(
+        &mut self,
+        plan: &SweepPlan,
+        level: SimdLevel,
+        h: &Mat3,
+        h_inv: &Mat3,
+        rot_dt: f64,
+    ) -> (BondPartial, ParticlePartial) {
+        let mut bp = BondPartial::empty();
+        let mut ps = ParticlePartial {
+            finite: true,
+            ..Default::default()
+        };
+        let mut q = 0;
+        let moved = |e: &mut Self, q: &mut usize, done: usize, ps: &mut ParticlePartial| {
+            while *q < plan.done_before.len() && plan.done_before[*q] <= done {
+                ps.merge(&e.move_particle_chunk(level, *q, h_inv));
+                *q += 1;
+            }
+        };
+        let nb = self.bonds.len();
+        for start in (0..nb).step_by(CHUNK) {
+            let r = start..(start + CHUNK).min(nb);
+            let groups = start / LANES..groups_for(r.end);
+            bp.merge(&bond_chunk(
+                level,
+                &self.law,
+                h,
+                &self.particles.s,
+                &self.particles.w,
+                rot_dt,
+                &self.bonds[r.clone()],
+                &mut self.hist[groups],
+                &mut self.states[r.clone()],
+                &mut self.scratch.bond_out[r.clone()],
+            ));
+            moved(self, &mut q, r.end, &mut ps);
+        }
+        moved(self, &mut q, nb, &mut ps);
+        (bp, ps)
+    }
+
+    /// Gathers, damps and integrates every particle, in fixed chunks; one
+    /// contiguous run of chunks per thread.
+    fn particle_pass(&mut self, level: SimdLevel, h_inv: &Mat3) -> ParticlePartial {
+        let runs = rayon::current_num_threads();
+        let gather = gather(&self.adjacency, &self.scratch, &self.params, h_inv, self.dt);
+        let kick = &self.scratch.kick;
+        let pt = &mut self.particles;
+        let cuts = run_bounds(pt.s.len(), runs);
+        let part_runs: Vec<_> = split_runs(&mut pt.s, &cuts)
+            .into_iter()
+            .zip(split_runs(&mut pt.v, &cuts))
+            .zip(split_runs(&mut pt.w, &cuts))
+            .zip(cuts.windows(2))
+            .collect();
+        let (mass, inertia) = (&pt.mass, &pt.inertia);
+        let pp = parallel_runs(part_runs, |(((s, v), w), r)| {
+            let range = r[0]..r[1];
+            s.chunks_mut(CHUNK)
+                .zip(v.chunks_mut(CHUNK))
+                .zip(w.chunks_mut(CHUNK))
+                .zip(mass[range.clone()].chunks(CHUNK))
+                .zip(inertia[range.clone()].chunks(CHUNK))
+                .zip(kick[range].chunks(CHUNK))
+                .enumerate()
+                .map(|(c, (((((s, v), w), mass), inertia), kick))| {
+                    let chunk = ParticleChunk {
+                        first: r[0] + c * CHUNK,
+                        s,
+                        v,
+                        w,
+                        mass,
+                        inertia,
+                        kick,
+                    };
+                    particle_chunk(level, chunk, &gather)
+                })
+                .collect::<Vec<_>>()
+        });
+        let mut ps = ParticlePartial {
+            finite: true,
+            ..Default::default()
+        };
+        for p in pp.iter().flatten() {
+            ps.merge(p);
+        }
+        ps
     }
 
     /// Bond kinematics, law and forces of every bond at the cell `h`, in

@@ -32,6 +32,7 @@ pub(crate) mod order;
 pub mod params;
 pub mod simd;
 pub mod state;
+mod sweep;
 pub mod timestep;
 pub mod traffic;
 mod yade;

@@ -337,6 +337,9 @@ pub struct Scratch {
     pub kick: Vec<[f64; 2]>,
     /// The time step `kick` was computed for (0 before the first step).
     pub kick_dt: f64,
+    /// Per particle chunk, the bonds that must be done before it moves in
+    /// the one-thread sweep (`dem::sweep`); computed at the first step.
+    pub(crate) sweep: Option<super::sweep::SweepPlan>,
 }
 
 impl Scratch {

@@ -261,7 +261,8 @@ fn bitwise_identical_for_any_thread_count() {
 }
 
 /// A cell of several chunks of particles and bonds, so every thread count
-/// up to 3 splits both passes into non-empty runs.
+/// up to 3 splits both passes into non-empty runs; one thread runs the
+/// sweep (`dem::sweep`), the others the two passes.
 #[test]
 fn bitwise_identical_over_runs_of_several_chunks() {
     let spec = PackingSpec {
@@ -277,6 +278,8 @@ fn bitwise_identical_over_runs_of_several_chunks() {
         crate::with_threads(threads, || {
             let mut eng = Engine::new(&p, &net, damage_law(), DemParams::default()).unwrap();
             uniaxial(&mut eng, 2e-6, 60);
+            let plan = eng.scratch.sweep.as_ref().map(|s| s.done_before.len());
+            assert_eq!(plan, Some(3), "2500 particles: three chunks");
             (eng.checkpoint(), *eng.energies())
         })
     };
