@@ -552,11 +552,14 @@ impl<L: BondLaw> Engine<L> {
         // 1. Bonds (kinematics, law, forces) in fixed chunks; 2. particles:
         // gather, damp, integrate. On one thread as one sweep.
         self.scratch.refresh_kicks(&self.particles, dt);
-        let (bp, ps) = match self.sweep_plan() {
+        let (bp, ps) = match self.take_sweep_plan() {
             Some(plan) if rayon::current_num_threads() == 1 => {
-                self.sweep(&plan, level, &h, &h_inv, rot_dt)
+                let sums = self.sweep(&plan, level, &h, &h_inv, rot_dt);
+                self.scratch.sweep = Some(plan);
+                sums
             }
-            _ => {
+            plan => {
+                self.scratch.sweep = plan;
                 let bp = self.bond_pass(level, &h, rot_dt);
                 if !bp.finite {
                     return Err(unstable_bond(self.steps));
@@ -648,17 +651,18 @@ impl<L: BondLaw> Engine<L> {
         })
     }
 
-    /// The plan of the one-thread sweep, made at the first step (the bonds
-    /// never change order); `None` with YADE's kinematics (their `j`-side
-    /// torques take the two-pass step) or bonds not in sweep order.
-    fn sweep_plan(&mut self) -> Option<SweepPlan> {
+    /// The plan of the one-thread sweep, taken out of scratch to be put
+    /// back after the step; made at the first step (the bonds never change
+    /// order). `None` with YADE's kinematics (their `j`-side torques take
+    /// the two-pass step) or bonds not in sweep order.
+    fn take_sweep_plan(&mut self) -> Option<SweepPlan> {
         if self.params.kinematics == BondKinematics::Yade {
             return None;
         }
-        if self.scratch.sweep.is_none() {
-            self.scratch.sweep = SweepPlan::new(&self.bonds, self.particles.len());
-        }
-        self.scratch.sweep.clone()
+        self.scratch
+            .sweep
+            .take()
+            .or_else(|| SweepPlan::new(&self.bonds, self.particles.len()))
     }
 
     /// Gathers, damps and integrates particle chunk `q` (particles
