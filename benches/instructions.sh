@@ -44,8 +44,10 @@ for line in open(sys.argv[2]):
         break
     if section and m:
         n = int(m.group(1).replace(",", ""))
+        # The function after the file (`….rs:crate::…::bond_chunk::avx2`).
+        function = line.split(".rs:", 1)[-1]
         for name, key in passes.items():
-            if key in line.rsplit(":", 1)[-1]:
+            if key in function:
                 counts[name] += n
 print(f"{cases[0]['packing']}: {cases[0]['bonds']} bonds, {updates} bond updates "
       f"({len(cases)} cases × {cases[0]['steps']} steps)")

@@ -13,7 +13,7 @@
 //! rather than to `O(ω² dt²)`. The damping dissipation of step `n` is
 //! `−dt F_d·(v_{n−½} + v_{n+½})/2`.
 
-use super::simd::{dispatch, SimdLevel};
+use super::simd::simd_levels;
 use super::{
     params::DampingSign,
     state::{Adjacency, BondOut},
@@ -79,34 +79,11 @@ pub(crate) struct Gather<'a> {
     pub sign: DampingSign,
 }
 
+simd_levels! {
 /// Gathers, damps and integrates one chunk of particles, compiled for
 /// `level` (see `dem::simd`; bitwise the same results at every level).
-pub(crate) fn particle_chunk(
-    level: SimdLevel,
-    c: ParticleChunk<'_>,
-    g: &Gather<'_>,
-) -> ParticlePartial {
-    dispatch!(
-        level,
-        particle_chunk_portable,
-        particle_chunk_avx2,
-        particle_chunk_avx512,
-        (c, g)
-    )
-}
-
-/// [`particle_chunk_portable`] compiled for AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn particle_chunk_avx2(c: ParticleChunk<'_>, g: &Gather<'_>) -> ParticlePartial {
-    particle_chunk_portable(c, g)
-}
-
-/// [`particle_chunk_portable`] compiled for AVX-512.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,avx512f,avx512vl,avx512dq")]
-unsafe fn particle_chunk_avx512(c: ParticleChunk<'_>, g: &Gather<'_>) -> ParticlePartial {
-    particle_chunk_portable(c, g)
+pub(crate) fn particle_chunk[](c: ParticleChunk<'_>, g: &Gather<'_>) -> ParticlePartial
+    = particle_chunk_portable
 }
 
 /// The `j`-side torques from their own buffer.
@@ -172,6 +149,7 @@ fn particle_chunk_portable(c: ParticleChunk<'_>, g: &Gather<'_>) -> ParticlePart
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::dem::simd::SimdLevel;
     use crate::rng::{RandomStream, Stream};
 
     /// The pass at every level the CPU has equals the portable one

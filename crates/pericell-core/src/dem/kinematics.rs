@@ -19,7 +19,7 @@
 //! The bonds' history is stored in groups of [`LANES`] (`HistLanes`), so
 //! it is read and written as whole rows of lanes.
 
-use super::simd::{dispatch, SimdLevel};
+use super::simd::simd_levels;
 #[cfg(test)]
 use super::state::BondData;
 use super::{
@@ -223,6 +223,7 @@ struct Pass<'a, L: BondLaw> {
     quarter_dt: F,
 }
 
+simd_levels! {
 /// Updates one chunk of bonds at the cell `h`, writing forces into `out`.
 /// `dt` is the time over which the stored `ω` rotated the particles into
 /// the current configuration.
@@ -233,9 +234,7 @@ struct Pass<'a, L: BondLaw> {
 /// (see the `reference` test). It runs compiled for `level` (see
 /// `dem::simd`: no FMA, every product and sum rounded as in the portable
 /// code), so results are bitwise equal at every level.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn bond_chunk<L: BondLaw>(
-    level: SimdLevel,
+pub(crate) fn bond_chunk[L: BondLaw](
     law: &L,
     h: &Mat3,
     s: &[Vec3],
@@ -245,50 +244,7 @@ pub(crate) fn bond_chunk<L: BondLaw>(
     hist: &mut [HistLanes],
     states: &mut [L::State],
     out: &mut [BondOut],
-) -> BondPartial {
-    dispatch!(
-        level,
-        bond_chunk_lanes,
-        bond_chunk_avx2,
-        bond_chunk_avx512,
-        (law, h, s, w, dt, geom, hist, states, out)
-    )
-}
-
-/// [`bond_chunk_lanes`] compiled for AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[allow(clippy::too_many_arguments)]
-unsafe fn bond_chunk_avx2<L: BondLaw>(
-    law: &L,
-    h: &Mat3,
-    s: &[Vec3],
-    w: &[Vec3],
-    dt: f64,
-    geom: &[BondGeom],
-    hist: &mut [HistLanes],
-    states: &mut [L::State],
-    out: &mut [BondOut],
-) -> BondPartial {
-    bond_chunk_lanes(law, h, s, w, dt, geom, hist, states, out)
-}
-
-/// [`bond_chunk_lanes`] compiled for AVX-512.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,avx512f,avx512vl,avx512dq")]
-#[allow(clippy::too_many_arguments)]
-unsafe fn bond_chunk_avx512<L: BondLaw>(
-    law: &L,
-    h: &Mat3,
-    s: &[Vec3],
-    w: &[Vec3],
-    dt: f64,
-    geom: &[BondGeom],
-    hist: &mut [HistLanes],
-    states: &mut [L::State],
-    out: &mut [BondOut],
-) -> BondPartial {
-    bond_chunk_lanes(law, h, s, w, dt, geom, hist, states, out)
+) -> BondPartial = bond_chunk_lanes
 }
 
 /// The portable body of [`bond_chunk`].
@@ -520,6 +476,7 @@ pub(crate) fn bond_chunk_reference<L: BondLaw>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::dem::simd::SimdLevel;
     use crate::{
         dem::state::{join_bonds, split_bonds, BondData},
         law::DamageState,

@@ -101,25 +101,42 @@ pub fn simd() -> SimdLevel {
     }
 }
 
-/// Calls the portable `$body` function compiled for `$level`, through
-/// `unsafe` copies that enable the level's target features. A level the
-/// CPU lacks runs the portable code, which keeps the call sound whatever
-/// `$level` says.
-macro_rules! dispatch {
-    ($level:expr, $body:ident, $avx2:ident, $avx512:ident, ($($arg:expr),* $(,)?)) => {{
-        use $crate::dem::simd::SimdLevel;
-        match $level {
-            // SAFETY: the CPU has the features the copy is compiled for.
+/// Defines `$name(level, args…)`, which runs the portable function
+/// `$body(args…)` compiled for `level`: through `unsafe` copies of it that
+/// enable the level's target features (x86-64). A level the CPU lacks runs
+/// the portable code, which keeps the call sound whatever `level` says.
+macro_rules! simd_levels {
+    ($(#[$doc:meta])* $vis:vis fn $name:ident [$($gen:tt)*]
+     ($($arg:ident: $ty:ty),* $(,)?) -> $ret:ty = $body:ident) => {
+        $(#[$doc])*
+        #[allow(clippy::too_many_arguments)]
+        $vis fn $name<$($gen)*>(level: $crate::dem::simd::SimdLevel, $($arg: $ty),*) -> $ret {
             #[cfg(target_arch = "x86_64")]
-            l @ SimdLevel::Avx512 if l.supported() => unsafe { $avx512($($arg),*) },
-            // SAFETY: as above.
+            #[target_feature(enable = "avx2")]
+            #[allow(clippy::too_many_arguments)]
+            unsafe fn avx2<$($gen)*>($($arg: $ty),*) -> $ret {
+                $body($($arg),*)
+            }
             #[cfg(target_arch = "x86_64")]
-            l @ SimdLevel::Avx2 if l.supported() => unsafe { $avx2($($arg),*) },
-            _ => $body($($arg),*),
+            #[target_feature(enable = "avx2,avx512f,avx512vl,avx512dq")]
+            #[allow(clippy::too_many_arguments)]
+            unsafe fn avx512<$($gen)*>($($arg: $ty),*) -> $ret {
+                $body($($arg),*)
+            }
+            use $crate::dem::simd::SimdLevel;
+            match level {
+                // SAFETY: the CPU has the features the copy is compiled for.
+                #[cfg(target_arch = "x86_64")]
+                l @ SimdLevel::Avx512 if l.supported() => unsafe { avx512($($arg),*) },
+                // SAFETY: as above.
+                #[cfg(target_arch = "x86_64")]
+                l @ SimdLevel::Avx2 if l.supported() => unsafe { avx2($($arg),*) },
+                _ => $body($($arg),*),
+            }
         }
-    }};
+    };
 }
-pub(crate) use dispatch;
+pub(crate) use simd_levels;
 
 #[cfg(test)]
 mod tests {
