@@ -69,9 +69,14 @@ impl SimdLevel {
         Self::ALL.into_iter().filter(|l| l.supported()).collect()
     }
 
-    /// The highest level this CPU can run.
+    /// The highest level this CPU can run (no allocation: the engine asks
+    /// at every step).
     pub fn best() -> SimdLevel {
-        *Self::available().last().expect("portable is always there")
+        Self::ALL
+            .into_iter()
+            .rev()
+            .find(|l| l.supported())
+            .unwrap_or(Self::Portable)
     }
 }
 
