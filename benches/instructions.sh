@@ -2,7 +2,10 @@
 # Instructions per bond update of the engine's two passes, counted by
 # valgrind's cachegrind while `pericell bench` runs on one thread:
 #   benches/instructions.sh [PACKING]       (default examples/packing-2000.txt)
-# Environment: STEPS (default 200), PERICELL (default target/release/pericell).
+# Environment: STEPS (default 200), PERICELL (default target/release/pericell),
+# MIX=1 to print each pass's instructions by class too (arithmetic, loads,
+# stores, shuffles, control: benches/instruction_mix.py; a second run under
+# callgrind, which needs objdump from binutils).
 #
 # The count is exact and repeats to the instruction from run to run, where
 # wall-clock rates on a shared machine scatter by ±20 %: use it to compare
@@ -55,3 +58,9 @@ for name, n in counts.items():
     print(f"{name:<14} {n / updates:8.1f} instructions per bond update")
 print(f"{'whole run':<14} {total / updates:8.1f} (setup included)")
 EOF
+if [ "${MIX:-0}" = 1 ]; then
+    valgrind -q --log-file="$out/callgrind.log" --tool=callgrind --dump-instr=yes --callgrind-out-file="$out/callgrind" \
+        "$pericell" bench --packing "$packing" --threads 1 --steps "$steps" --json >"$out/bench-mix.json"
+    updates="$(python3 -c 'import json, sys; print(sum(c["bonds"] * c["steps"] for c in json.load(open(sys.argv[1]))["cases"]))' "$out/bench-mix.json")"
+    python3 benches/instruction_mix.py "$out/callgrind" "$pericell" "$updates"
+fi
