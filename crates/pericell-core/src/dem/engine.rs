@@ -556,6 +556,9 @@ impl<L: BondLaw> Engine<L> {
             Some(plan) if rayon::current_num_threads() == 1 => {
                 let sums = self.sweep(&plan, level, &h, &h_inv, rot_dt);
                 self.scratch.sweep = Some(plan);
+                if !sums.0.finite {
+                    return Err(unstable_bond(self.steps));
+                }
                 sums
             }
             plan => {
@@ -567,9 +570,6 @@ impl<L: BondLaw> Engine<L> {
                 (bp, self.particle_pass(level, &h_inv))
             }
         };
-        if !bp.finite {
-            return Err(unstable_bond(self.steps));
-        }
         if !ps.finite {
             return Err(CoreError::Unstable {
                 step: self.steps,
