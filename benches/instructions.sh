@@ -20,6 +20,7 @@ steps="${STEPS:-200}"
 pericell="${PERICELL:-target/release/pericell}"
 packing="${1:-examples/packing-2000.txt}"
 command -v valgrind >/dev/null || { echo "valgrind not found: apt-get install valgrind" >&2; exit 1; }
+[ "${MIX:-0}" != 1 ] || command -v objdump >/dev/null || { echo "objdump not found (MIX=1): apt-get install binutils" >&2; exit 1; }
 [ -x "$pericell" ] || { echo "$pericell not found: cargo build --release -p pericell" >&2; exit 1; }
 out="$(mktemp -d)"
 trap 'rm -rf "$out"' EXIT
