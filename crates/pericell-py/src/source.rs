@@ -6,6 +6,7 @@ use crate::errors::Failure;
 use crate::values::{toml_table, toml_value};
 use pericell_studies::calibrate::TargetsFile;
 use pericell_studies::experiment::{ConfigError, Override, RunConfig};
+use pericell_studies::sweep::ExecutorConfig;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 use std::path::{Path, PathBuf};
@@ -70,6 +71,15 @@ impl Source {
         }
     }
 
+    /// Its `[executor]` (where a study's members run), the `executor.*`
+    /// keys of `overrides` applied.
+    pub fn executor(&self, overrides: &[Override]) -> Result<ExecutorConfig, ConfigError> {
+        match self {
+            Self::File(path) => ExecutorConfig::load_with(path, overrides),
+            Self::Text { text, label } => ExecutorConfig::parse_with(text, label, overrides),
+        }
+    }
+
     /// Calibration targets, `overrides` applied before the checks.
     pub fn targets(&self, overrides: &[Override]) -> Result<TargetsFile, ConfigError> {
         match self {
@@ -117,6 +127,21 @@ pub fn overrides_of(obj: Option<&Bound<'_, PyAny>>) -> Result<Vec<Override>, Fai
         out.push(o);
     }
     Ok(out)
+}
+
+/// The run config and `[executor]` of `config` with `overrides`, as
+/// Python arguments.
+pub fn study_config(
+    config: &Bound<'_, PyAny>,
+    overrides: Option<&Bound<'_, PyAny>>,
+) -> Result<(RunConfig, ExecutorConfig), Failure> {
+    let source = Source::of(config)?;
+    let overrides = overrides_of(overrides)?;
+    let of = |e: ConfigError| Failure::of(&e);
+    Ok((
+        source.run_config(&overrides).map_err(of)?,
+        source.executor(&overrides).map_err(of)?,
+    ))
 }
 
 /// The run config of `config` with `overrides`, as Python arguments.

@@ -5,7 +5,7 @@
 use crate::errors::Failure;
 use crate::packing::packing_of;
 use crate::pool::on_threads;
-use crate::source::{overrides_of, run_config, Source};
+use crate::source::{overrides_of, study_config, Source};
 use crate::values::{floats, py_of, py_of_json_file};
 use pericell_studies::calibrate::{run_calibration, CalibrateOptions};
 use pericell_studies::params::{INTERACTION_RATIO, RADIUS};
@@ -21,7 +21,7 @@ use pericell_studies::studies::{
     size::{SizeOptions, SizeStudy, SIZE_PARTICLES},
     Study,
 };
-use pericell_studies::sweep::{Local, SweepOptions};
+use pericell_studies::sweep::{ExecutorConfig, Local, SweepOptions};
 use pericell_studies::RunError;
 use pyo3::prelude::*;
 use pyo3::types::{PyList, PyTuple};
@@ -31,6 +31,7 @@ use std::path::{Path, PathBuf};
 fn run<'py, S>(
     py: Python<'py>,
     study: Result<S, RunError>,
+    executor: Option<&ExecutorConfig>,
     out: &Path,
     threads: Option<usize>,
 ) -> PyResult<Bound<'py, PyAny>>
@@ -38,7 +39,7 @@ where
     S: Study + Sync,
 {
     let study = study.map_err(|e| Failure::of(&e).to_py(py))?;
-    let sweep = SweepOptions::with_local(study.executor(), Local::default())
+    let sweep = SweepOptions::with_local(executor, Local::default())
         .map_err(|e| Failure::of(&e).to_py(py))?;
     let json = py.detach(|| {
         on_threads(threads, || {
@@ -79,7 +80,7 @@ pub fn study_orientation<'py>(
     overrides: Option<&Bound<'py, PyAny>>,
     threads: Option<usize>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let base = run_config(config, overrides).map_err(|e| e.to_py(py))?;
+    let (base, executor) = study_config(config, overrides).map_err(|e| e.to_py(py))?;
     let defaults = OrientationOptions::default();
     let options = OrientationOptions {
         angles: floats_or(angles, "angles", defaults.angles.clone())?,
@@ -88,7 +89,13 @@ pub fn study_orientation<'py>(
         seeds: seeds.unwrap_or_default(),
         ..defaults
     };
-    run(py, OrientationStudy::new(base, options), &out, threads)
+    run(
+        py,
+        OrientationStudy::new(base, options),
+        Some(&executor),
+        &out,
+        threads,
+    )
 }
 
 /// The size study (`pericell study size`): the path of `config` (which
@@ -109,7 +116,7 @@ pub fn study_size<'py>(
     overrides: Option<&Bound<'py, PyAny>>,
     threads: Option<usize>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let base = run_config(config, overrides).map_err(|e| e.to_py(py))?;
+    let (base, executor) = study_config(config, overrides).map_err(|e| e.to_py(py))?;
     let radii = match radii.filter(|r| !r.is_none()) {
         Some(r) => Some(floats(r, "radii")?),
         None => None,
@@ -119,16 +126,23 @@ pub fn study_size<'py>(
         radii,
         stop_fraction,
     };
-    run(py, SizeStudy::new(base, options), &out, threads)
+    run(
+        py,
+        SizeStudy::new(base, options),
+        Some(&executor),
+        &out,
+        threads,
+    )
 }
 
 /// The parameter sets of the envelope study: one per config, named by
-/// `names`, the file stem, or `set-<k>`, made unique.
+/// `names`, the file stem, or `set-<k>`, made unique; and the `[executor]`
+/// of the first config.
 fn parameter_sets(
     configs: &Bound<'_, PyAny>,
     names: Option<Vec<String>>,
     overrides: Option<&Bound<'_, PyAny>>,
-) -> Result<Vec<ParameterSet>, Failure> {
+) -> Result<(Vec<ParameterSet>, Option<ExecutorConfig>), Failure> {
     let list: Vec<Bound<'_, PyAny>> =
         if configs.is_instance_of::<PyList>() || configs.is_instance_of::<PyTuple>() {
             configs
@@ -146,8 +160,12 @@ fn parameter_sets(
     }
     let overrides = overrides_of(overrides)?;
     let mut sets: Vec<ParameterSet> = Vec::new();
+    let mut executor = None;
     for (k, c) in list.iter().enumerate() {
         let source = Source::of(c)?;
+        if k == 0 {
+            executor = Some(source.executor(&overrides).map_err(|e| Failure::of(&e))?);
+        }
         let config = source.run_config(&overrides).map_err(|e| Failure::of(&e))?;
         let base = match (&names, source.file()) {
             (Some(n), _) => n[k].clone(),
@@ -162,7 +180,7 @@ fn parameter_sets(
         }
         sets.push(ParameterSet { name, config });
     }
-    Ok(sets)
+    Ok((sets, executor))
 }
 
 /// The plane-stress failure envelope (`pericell study envelope`): `paths`
@@ -187,7 +205,7 @@ pub fn study_envelope<'py>(
     overrides: Option<&Bound<'py, PyAny>>,
     threads: Option<usize>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let sets = parameter_sets(configs, names, overrides).map_err(|e| e.to_py(py))?;
+    let (sets, executor) = parameter_sets(configs, names, overrides).map_err(|e| e.to_py(py))?;
     let study = envelope_path_angles(paths, tc_paths, strength_ratio).and_then(|angles| {
         let mut options = EnvelopeOptions {
             angles,
@@ -200,7 +218,7 @@ pub fn study_envelope<'py>(
         }
         EnvelopeStudy::new(sets, options)
     });
-    run(py, study, &out, threads)
+    run(py, study, executor.as_ref(), &out, threads)
 }
 
 /// The loading-rate study (`pericell study rate`): the path of `config` at
@@ -215,9 +233,15 @@ pub fn study_rate<'py>(
     overrides: Option<&Bound<'py, PyAny>>,
     threads: Option<usize>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let base = run_config(config, overrides).map_err(|e| e.to_py(py))?;
+    let (base, executor) = study_config(config, overrides).map_err(|e| e.to_py(py))?;
     let rates = floats(rates, "rates")?;
-    run(py, RateStudy::new(base, rates), &out, threads)
+    run(
+        py,
+        RateStudy::new(base, rates),
+        Some(&executor),
+        &out,
+        threads,
+    )
 }
 
 /// The elastic study (`pericell study elastic`): E/E_b and ν against
@@ -254,7 +278,7 @@ pub fn study_elastic<'py>(
         axis: [axis.0, axis.1, axis.2],
         ..d
     };
-    run(py, ElasticStudy::new(packing, options), &out, threads)
+    run(py, ElasticStudy::new(packing, options), None, &out, threads)
 }
 
 /// The packing study (`pericell study packing`): packings for every N and
@@ -282,7 +306,7 @@ pub fn study_packing<'py>(
         polydispersity,
         interaction_ratio,
     };
-    run(py, PackingStudy::new(options), &out, threads)
+    run(py, PackingStudy::new(options), None, &out, threads)
 }
 
 /// Calibrates the six bond parameters to macroscopic targets (`pericell

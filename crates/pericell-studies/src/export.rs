@@ -23,9 +23,9 @@
 //! Biaxial and custom paths are refused: Peri3dController cannot hold a
 //! stress ratio under strain control.
 
-use crate::error::RunError;
+use crate::error::{invalid, RunError};
 use crate::experiment::{load_packing, Preset, RunConfig};
-use crate::model::{LawConfig, LawFamily, WithLaw};
+use crate::model::{LawConfig, LawFamily, WithLaw, YadeValue};
 use pericell_core::{cell::rotation, dem::Engine, BondNetwork, Mat3, Packing, Vec3};
 use pericell_io::{write_json, write_spherepack, write_text_atomic, SERIES_COLUMNS};
 use serde::Serialize;
@@ -82,57 +82,29 @@ pub const EXPORT_FILES: [&str; 4] = ["run.py", "packing.txt", "README.md", "expo
 /// Python keyword arguments, as written.
 type Args = Vec<(String, String)>;
 
-/// `CpmMat(…)` and `Law2_ScGeom_CpmPhys_Cpm(…)` arguments of the law, and
-/// what the user should know.
-fn material(law: &LawConfig) -> (Args, Args, Vec<String>) {
-    let kv = |k: &str, v: f64| (k.to_string(), py_f64(v));
-    let m = law.micro();
-    let mut notes = Vec::new();
-    let (mat, law2) = match law {
-        LawConfig::YadeCpm(p) => (
-            vec![
-                kv("young", p.young),
-                kv("poisson", p.poisson),
-                kv("frictionAngle", p.friction_angle),
-                kv("sigmaT", p.sigma_t.unwrap_or(f64::NAN)),
-                kv("epsCrackOnset", p.eps_crack_onset.unwrap_or(f64::NAN)),
-                kv("relDuctility", p.rel_ductility.unwrap_or(f64::NAN)),
-                ("damLaw".into(), p.dam_law.to_string()),
-                kv("equivStrainShearContrib", p.equiv_strain_shear_contrib),
-                kv("isoPrestress", p.iso_prestress),
-                ("neverDamage".into(), py_bool(p.never_damage)),
-                kv("density", p.density),
-            ],
-            vec![
-                kv("omegaThreshold", p.omega_threshold),
-                kv("epsSoft", p.eps_soft),
-                kv("relKnSoft", p.rel_kn_soft),
-            ],
-        ),
-        LawConfig::DamagePlastic(p) => {
-            notes.push(
-                "the paper's law (damage-plastic) mapped onto CpmMat with damLaw = 0: YADE's \
-                 bond differs (ScGeom kinematics, deleted bonds), so expect it a few per cent \
-                 softer and weaker and more brittle after the compressive peak; calibrate with \
-                 law = \"yade-cpm\" if the script must meet targets"
-                    .into(),
-            );
-            (
-                vec![
-                    kv("young", m.young_bond),
-                    kv("poisson", m.shear_ratio),
-                    kv("frictionAngle", m.friction_angle.to_radians()),
-                    kv("sigmaT", m.cohesion),
-                    kv("epsCrackOnset", m.eps0),
-                    kv("relDuctility", m.epsf / m.eps0),
-                    ("damLaw".into(), "0".into()),
-                    kv("density", p.density),
-                ],
-                Vec::new(),
-            )
-        }
+/// `CpmMat(…)` and `Law2_ScGeom_CpmPhys_Cpm(…)` arguments of the law (as
+/// Python text), and what the user should know; the family says them.
+fn material(law: &LawConfig) -> Result<(Args, Args, Vec<String>), RunError> {
+    let m = law.yade_material().ok_or_else(|| {
+        invalid(format!(
+            "law `{}` has no counterpart in YADE to export to",
+            law.tag()
+        ))
+    })?;
+    let args = |kv: &[(&str, YadeValue)]| -> Args {
+        kv.iter()
+            .map(|(k, v)| (k.to_string(), py_value(*v)))
+            .collect()
     };
-    (mat, law2, notes)
+    Ok((args(&m.material), args(&m.law), m.notes))
+}
+
+fn py_value(v: YadeValue) -> String {
+    match v {
+        YadeValue::Float(x) => py_f64(x),
+        YadeValue::Int(i) => i.to_string(),
+        YadeValue::Bool(b) => py_bool(b),
+    }
 }
 
 fn py_f64(v: f64) -> String {
@@ -183,6 +155,7 @@ impl WithLaw for TimeStep<'_> {
 pub fn export_yade(cfg: &RunConfig, dir: &Path) -> Result<YadeExport, RunError> {
     let l = &cfg.loading;
     let (goal, mask, drive_e, drive_s) = peri3d_path(l.preset, l.final_strain)?;
+    let (mat, law2, mut notes) = material(&cfg.model.law)?;
     let packing = load_packing(cfg)?;
     let network = BondNetwork::build(&packing, cfg.model.interaction_ratio)?;
     let dt = cfg.model.law.with(TimeStep {
@@ -193,7 +166,6 @@ pub fn export_yade(cfg: &RunConfig, dir: &Path) -> Result<YadeExport, RunError> 
     let _lock = pericell_io::FolderLock::claim(dir, "pericell export yade", &EXPORT_FILES)?;
     let steps = (l.final_strain * l.steps_per_unit_strain).round().max(1.0) as u64;
     let r = rotation(&Vec3::from(l.rotation_axis), l.orientation.to_radians());
-    let (mat, law2, mut notes) = material(&cfg.model.law);
     if cfg.model.kinematics() != pericell_core::BondKinematics::Yade {
         notes.push(
             "this config uses pericell's mid-branch kinematics; YADE always uses ScGeom's (set \

@@ -274,6 +274,7 @@ pub fn run_reproduction(
     base: &RunConfig,
     quick: bool,
     dir: &Path,
+    sweep: &SweepOptions,
     progress: &mut (dyn FnMut(&str) + Send),
 ) -> Result<ReproReport, RunError> {
     let opts = if quick {
@@ -281,7 +282,7 @@ pub fn run_reproduction(
     } else {
         ReproOptions::full(base)
     };
-    run_reproduction_with(base, &opts, quick, dir, progress)
+    run_reproduction_with(base, &opts, quick, dir, sweep, progress)
 }
 
 /// Run the reproduction with explicit options: each study in turn, the
@@ -291,6 +292,7 @@ pub fn run_reproduction_with(
     opts: &ReproOptions,
     quick: bool,
     dir: &Path,
+    sweep: &SweepOptions,
     progress: &mut (dyn FnMut(&str) + Send),
 ) -> Result<ReproReport, RunError> {
     if base.packing.file.is_some() {
@@ -317,7 +319,7 @@ pub fn run_reproduction_with(
         dir,
         t0: Instant::now(),
         progress,
-        sweep: SweepOptions::from_config(&base.executor, None)?,
+        sweep: sweep.clone(),
     };
     r.save()?;
     r.packing()?;

@@ -9,6 +9,7 @@
 use crate::calibrate::TargetsFile;
 use crate::experiment::RunConfig;
 use crate::params::{Param, INTERACTION_RATIO, PARTICLES, POLYDISPERSITY, RADIUS};
+use crate::sweep::ExecutorConfig;
 use schemars::generate::SchemaSettings;
 use schemars::JsonSchema;
 use serde_json::Value;
@@ -26,7 +27,7 @@ pub enum SchemaKind {
 /// The schema of `kind` as a JSON value.
 pub fn schema(kind: SchemaKind) -> Value {
     match kind {
-        SchemaKind::Config => schema_of::<RunConfig>(
+        SchemaKind::Config => schema_of::<ConfigFile>(
             "pericell run config",
             "A pericell run configuration (TOML): the packing, the model, the loading path, the engine and what to write.",
         ),
@@ -35,6 +36,21 @@ pub fn schema(kind: SchemaKind) -> Value {
             "A pericell targets file (TOML): the macroscopic targets, the model choices and the procedure of `pericell calibrate`.",
         ),
     }
+}
+
+/// A config file as written: the run config and, for the studies and
+/// batches of it, the sweeps' `[executor]` (schema only: each is parsed by
+/// its own layer).
+#[derive(JsonSchema)]
+#[serde(deny_unknown_fields)]
+#[allow(dead_code)]
+struct ConfigFile {
+    #[serde(flatten)]
+    run: RunConfig,
+    /// Where the members of a study or batch of this config run (a single
+    /// run skips it; changing it does not change results).
+    #[serde(default)]
+    executor: ExecutorConfig,
 }
 
 fn schema_of<T: JsonSchema>(title: &str, description: &str) -> Value {

@@ -12,7 +12,8 @@ fn tiny_reproduction_writes_a_complete_report() {
     let dir = std::env::temp_dir().join(format!("pericell-repro-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let opts = ReproOptions::tiny();
-    let rep = run_reproduction_with(&base, &opts, true, &dir, &mut |_| {}).unwrap();
+    let rep =
+        run_reproduction_with(&base, &opts, true, &dir, &Default::default(), &mut |_| {}).unwrap();
     assert_eq!(rep.finished.len(), 8, "{:?}", rep.finished);
 
     let html = std::fs::read_to_string(dir.join("report.html")).unwrap();

@@ -30,7 +30,7 @@ pub struct CalibrateArgs {
     /// Where each evaluation's cell runs go: `local` or `slurm` (settings
     /// from the targets' `[executor]`). Default: `executor.kind`, else local.
     #[arg(long, value_enum)]
-    executor: Option<pericell_studies::experiment::ExecutorKind>,
+    executor: Option<pericell_studies::sweep::ExecutorKind>,
 }
 
 pub fn run(a: CalibrateArgs) -> anyhow::Result<Verdict> {

@@ -5,6 +5,7 @@ use crate::progress;
 use pericell_studies::{
     experiment::RunConfig,
     reproduce::{key_rows, run_reproduction},
+    sweep::{ExecutorConfig, ExecutorKind, SweepOptions},
 };
 use std::path::{Path, PathBuf};
 
@@ -26,19 +27,23 @@ pub struct ReproduceArgs {
     /// Where the studies' members run: `local` or `slurm` (settings from
     /// the config's `[executor]`).
     #[arg(long, value_enum)]
-    executor: Option<pericell_studies::experiment::ExecutorKind>,
+    executor: Option<ExecutorKind>,
 }
 
 pub fn run(a: ReproduceArgs) -> anyhow::Result<()> {
-    let mut base = match &a.config {
-        Some(p) => RunConfig::load(p)?,
-        None => RunConfig::parse(PAPER_TOML, Path::new("examples/paper.toml"))?,
+    let (base, mut executor) = match &a.config {
+        Some(p) => (RunConfig::load(p)?, ExecutorConfig::load_with(p, &[])?),
+        None => (
+            RunConfig::parse(PAPER_TOML, Path::new("examples/paper.toml"))?,
+            ExecutorConfig::default(),
+        ),
     };
     if let Some(kind) = a.executor {
-        base.executor.kind = kind;
+        executor.kind = kind;
     }
+    let sweep = SweepOptions::from_config(&executor, None)?;
     let pb = progress::spinner("reproduce");
-    let r = run_reproduction(&base, a.quick, &a.out, &mut |m| {
+    let r = run_reproduction(&base, a.quick, &a.out, &sweep, &mut |m| {
         pb.set_message(m.to_string())
     })?;
     pb.finish_and_clear();

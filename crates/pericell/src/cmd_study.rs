@@ -29,8 +29,9 @@ impl StudyVisitor for Runner {
     fn visit<A: StudyArgs>(self, args: A) -> anyhow::Result<Verdict> {
         let common = args.common().clone();
         let local = args.local();
+        let executor = common.executor(args.config_file())?;
         let study = args.study()?;
-        let sweep = SweepOptions::with_local(study.executor(), local)?;
+        let sweep = SweepOptions::with_local(executor.as_ref(), local)?;
         let pb = progress::bar(study.name(), 0);
         let done = run_study(&study, &common.out, &sweep, &mut |p| match p {
             StudyProgress::Members(m) => {

@@ -10,14 +10,15 @@ use super::evaluate::Calibrator;
 use super::optimize::{broyden, SearchEnd, SearchResult};
 use super::stages::{scaled_eval, Cell};
 use super::summary::Limit;
-use super::{from_vars, to_vars, CellKind, MicroParameters, Quantity, Responses, HI, LO};
+use super::{CellKind, Quantity, Responses};
 use crate::error::RunError;
+use crate::model::LawConfig;
 use nalgebra::DMatrix;
 
 /// Where the compression cycles ended.
 pub(super) struct Compression {
     /// The parameters after the last cycle.
-    pub p: MicroParameters,
+    pub p: LawConfig,
     /// A compression evaluation had every reachable target within tolerance.
     pub staged_ok: bool,
     /// Targets the last secant search could not reach: limits if they still
@@ -37,7 +38,7 @@ impl Calibrator<'_> {
     /// compression at the chosen angles (and biaxial, if a target).
     pub fn compression_cycles(
         &mut self,
-        mut p: MicroParameters,
+        mut p: LawConfig,
         cells: &[Cell],
         tension: &[Cell],
         slope_soft: f64,
@@ -111,12 +112,12 @@ impl Calibrator<'_> {
     /// evaluation gave `r`.
     fn compression_search(
         &mut self,
-        p: &MicroParameters,
+        p: &LawConfig,
         r: &Responses,
         cells: &[Cell],
         fit_phi: bool,
         jac: &Option<Vec<f64>>,
-    ) -> Result<(MicroParameters, Search), RunError> {
+    ) -> Result<(LawConfig, Search), RunError> {
         let mut shape = vec![Quantity::Compressive];
         let mut vars = vec![2];
         if fit_phi {
@@ -135,10 +136,11 @@ impl Calibrator<'_> {
             _ if fit_phi => DMatrix::from_row_slice(2, 2, &[0.05, -0.1, 0.0, 0.3]),
             _ => DMatrix::from_row_slice(1, 1, &[0.05]),
         };
-        let xs = to_vars(p);
+        let xs = p.variables();
         let x0: Vec<f64> = vars.iter().map(|&v| xs[v]).collect();
-        let lo: Vec<f64> = vars.iter().map(|&v| LO[v]).collect();
-        let hi: Vec<f64> = vars.iter().map(|&v| HI[v]).collect();
+        let b = self.bounds();
+        let lo: Vec<f64> = vars.iter().map(|&v| b.lo[v]).collect();
+        let hi: Vec<f64> = vars.iter().map(|&v| b.hi[v]).collect();
         let mut shift = d0;
         let mut shifts: Vec<(Vec<f64>, f64)> = vec![(x0.clone(), d0)];
         let place = |v: &[f64], x1: f64| {
@@ -160,7 +162,7 @@ impl Calibrator<'_> {
             max,
             false,
             &mut |v: &[f64]| {
-                let q = from_vars(p, &place(v, xs[0] + shift));
+                let q = p.with_variables(&place(v, xs[0] + shift));
                 let (rec, _) = self.evaluate("compression", &q, cells)?;
                 let (e, d) = scaled_eval(self, &rec.responses, &qs, &shape);
                 shift += d;
@@ -170,7 +172,7 @@ impl Calibrator<'_> {
         )?;
         self.used += res.evaluations;
         let best_shift = shifts.iter().find(|s| s.0 == res.x).map_or(shift, |s| s.1);
-        let q = from_vars(p, &place(&res.x, xs[0] + best_shift));
+        let q = p.with_variables(&place(&res.x, xs[0] + best_shift));
         Ok((q, Search { res, shifts }))
     }
 

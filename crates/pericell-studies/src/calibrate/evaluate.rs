@@ -6,15 +6,14 @@
 use super::lab::{opening_curve, opening_energy, Abscissa, CurveTarget, CurveTest, TriaxialPoint};
 use super::summary::{Limit, StageSummary};
 use super::targets::Target;
-use super::{
-    CellKind, CellResult, EvaluationRecord, MicroParameters, Quantity, Responses, TargetsFile,
-};
+use super::{CellKind, CellResult, EvaluationRecord, Quantity, Responses, TargetsFile};
 use crate::error::{create_dir, invalid, io_err, RunError};
 use crate::experiment::config::{ComponentKind, CustomComponent, CustomPath};
 use crate::experiment::{
     EngineConfig, LoadingConfig, OutputConfig, OutputLevel, PackingConfig, Preset, RunConfig,
     RunSummary, StopReason, CONFIG_VERSION,
 };
+use crate::model::{CalibrationVariables, LawConfig};
 use crate::sweep::{run_sweep, SweepMember, SweepOptions};
 use pericell_core::{generate::CompactionParams, generate_packing, Packing, PackingSpec};
 use pericell_io::{read_spherepack, write_json, write_spherepack};
@@ -35,6 +34,8 @@ pub(super) struct Calibrator<'a> {
     memo: HashMap<String, CellResult>,
     /// Every evaluation of this invocation, replayed or new, in order.
     pub history: Vec<EvaluationRecord>,
+    /// The law of each evaluation of `history`.
+    pub laws: Vec<LawConfig>,
     index: usize,
     interrupt_after: Option<usize>,
     /// Targets found unreachable (left out of the misfit).
@@ -96,6 +97,7 @@ impl<'a> Calibrator<'a> {
             log,
             memo,
             history: Vec::new(),
+            laws: Vec::new(),
             index: 0,
             interrupt_after,
             infeasible: Vec::new(),
@@ -107,6 +109,11 @@ impl<'a> Calibrator<'a> {
             _lock: lock,
         };
         Ok((cal, pk.into_iter().map(|p| p.2).collect()))
+    }
+
+    /// The bounds of the family's calibration variables.
+    pub fn bounds(&self) -> CalibrationVariables {
+        self.t.model.model.law.calibration_variables()
     }
 
     /// Target value, tolerance and weight of `q`, if it is a target.
@@ -230,7 +237,7 @@ impl<'a> Calibrator<'a> {
     /// folder `up` levels below the calibration folder.
     pub fn cell_config(
         &self,
-        p: &MicroParameters,
+        p: &LawConfig,
         kind: CellKind,
         seed: u64,
         angle: f64,
@@ -272,7 +279,7 @@ impl<'a> Calibrator<'a> {
             }
         };
         let mut model = self.t.model.model.clone();
-        model.law = model.law.with_micro(p);
+        model.law = p.clone();
         RunConfig {
             version: CONFIG_VERSION,
             packing: PackingConfig {
@@ -295,7 +302,7 @@ impl<'a> Calibrator<'a> {
             },
             engine: EngineConfig::default(),
             control: Default::default(),
-            executor: Default::default(),
+            sweep_section: Default::default(),
             output: OutputConfig {
                 level: OutputLevel::Series,
                 every,
@@ -332,7 +339,8 @@ impl<'a> Calibrator<'a> {
     }
 
     /// The memo key of a cell.
-    pub fn key(p: &MicroParameters, kind: CellKind, seed: u64, angle: f64) -> String {
+    pub fn key(p: &LawConfig, kind: CellKind, seed: u64, angle: f64) -> String {
+        let p = p.micro();
         format!(
             "{}|s{seed}|a{angle:?}|Eb{:?}|Gb{:?}|e0{:?}|ef{:?}|c0{:?}|phi{:?}",
             kind.name(),
@@ -445,7 +453,7 @@ impl<'a> Calibrator<'a> {
     /// memo, without an evaluation).
     pub fn known_responses(
         &self,
-        p: &MicroParameters,
+        p: &LawConfig,
         cells: &[(CellKind, u64, f64)],
     ) -> Option<Responses> {
         let results: Option<Vec<CellResult>> = cells
@@ -460,7 +468,7 @@ impl<'a> Calibrator<'a> {
     /// ran.
     fn run_missing(
         &mut self,
-        p: &MicroParameters,
+        p: &LawConfig,
         cells: &[(CellKind, u64, f64)],
         keys: &[String],
         batch: &Path,
@@ -501,16 +509,19 @@ impl<'a> Calibrator<'a> {
     pub fn evaluate(
         &mut self,
         stage: &str,
-        p: &MicroParameters,
+        p: &LawConfig,
         cells: &[(CellKind, u64, f64)],
     ) -> Result<(EvaluationRecord, Vec<CellResult>), RunError> {
         let t0 = Instant::now();
         let index = self.index;
         self.index += 1;
         let keys: Vec<String> = cells.iter().map(|c| Self::key(p, c.0, c.1, c.2)).collect();
-        if let Some(rec) = self.replay(index, stage, &keys)? {
+        if let Some(mut rec) = self.replay(index, stage, &keys)? {
+            // A log of an earlier version may lack them.
+            rec.variables = p.variables();
             let res = rec.runs.iter().map(|r| r.1.clone()).collect();
             self.history.push(rec.clone());
+            self.laws.push(p.clone());
             return Ok((rec, res));
         }
         let batch = self.dir.join("runs").join(format!("e{index:03}-{stage}"));
@@ -531,7 +542,8 @@ impl<'a> Calibrator<'a> {
         let rec = EvaluationRecord {
             index,
             stage: stage.to_string(),
-            parameters: *p,
+            parameters: p.micro(),
+            variables: p.variables(),
             runs: keys.into_iter().zip(results.iter().cloned()).collect(),
             responses,
             misfit,
@@ -541,6 +553,7 @@ impl<'a> Calibrator<'a> {
             seconds: t0.elapsed().as_secs_f64(),
         };
         self.log_record(&rec)?;
+        self.laws.push(p.clone());
         if self.interrupt_after.is_some_and(|n| self.index >= n) {
             return Err(RunError::Interrupted { after: self.index });
         }

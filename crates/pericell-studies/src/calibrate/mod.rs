@@ -79,6 +79,7 @@ pub mod targets;
 
 use crate::error::RunError;
 use crate::experiment::RunSummary;
+use crate::model::LawConfig;
 use crate::studies::envelope::EnvelopeReport;
 use evaluate::Calibrator;
 use pericell_io::write_json;
@@ -96,7 +97,7 @@ pub use summary::{
 pub use targets::TargetsFile;
 
 /// Layout version of `calibration.json`.
-pub const CALIBRATION_VERSION: u32 = 2;
+pub const CALIBRATION_VERSION: u32 = 3;
 
 /// How `run_calibration` runs.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -205,8 +206,12 @@ pub struct EvaluationRecord {
     pub index: usize,
     /// Stage that asked for it.
     pub stage: String,
-    /// Parameters.
+    /// Parameters, in the common micro-parameters.
     pub parameters: MicroParameters,
+    /// The calibration's variables of the family's parameters
+    /// ([`crate::model::CalibrationVariables`]).
+    #[serde(default)]
+    pub variables: [f64; 4],
     /// Runs (keys and results).
     pub runs: Vec<(String, CellResult)>,
     /// Responses.
@@ -223,30 +228,6 @@ pub struct EvaluationRecord {
     pub new_bond_updates: u64,
     /// Wall time (s).
     pub seconds: f64,
-}
-
-/// Scaled variables: ln ε0, ln(εf/ε0 − 1), ln(c0/(E_b ε0)), φ/30°.
-const LO: [f64; 4] = [-16.1, -3.0, -3.9, 0.1];
-const HI: [f64; 4] = [-2.3, 7.6, 6.9, 2.4];
-
-fn to_vars(p: &MicroParameters) -> [f64; 4] {
-    [
-        p.eps0.ln(),
-        (p.epsf / p.eps0 - 1.0).ln(),
-        (p.cohesion / (p.young_bond * p.eps0)).ln(),
-        p.friction_angle / 30.0,
-    ]
-}
-
-fn from_vars(base: &MicroParameters, x: &[f64; 4]) -> MicroParameters {
-    let eps0 = x[0].exp();
-    MicroParameters {
-        eps0,
-        epsf: eps0 * (1.0 + x[1].exp()),
-        cohesion: base.young_bond * eps0 * x[2].exp(),
-        friction_angle: 30.0 * x[3],
-        ..*base
-    }
 }
 
 /// The quantities of the misfit, in order.
@@ -500,7 +481,7 @@ pub(super) fn bond_updates(s: &crate::experiment::RunSummary) -> u64 {
 fn finish(
     cal: Calibrator<'_>,
     pk: &[pericell_core::Packing],
-    p: MicroParameters,
+    p: LawConfig,
     (elastic, final_cells): ((f64, f64), Vec<CellResult>),
     orientation: Orientations,
     envelope: Option<EnvelopeReport>,
@@ -518,7 +499,7 @@ fn finish(
     let mut summary = summarize(
         &cal,
         Final {
-            parameters: p,
+            law: p,
             statics: &statics,
             cells: &final_cells,
             orientation,
@@ -569,27 +550,5 @@ mod tests {
         assert_eq!(strain_at_fraction(&c, 0.5), Some(2.25));
         assert_eq!(strain_at_fraction(&c, 0.2), Some(3.0));
         assert_eq!(strain_at_fraction(&c[..3], 0.2), None);
-    }
-
-    #[test]
-    fn variables_round_trip() {
-        let p = MicroParameters {
-            young_bond: 2e10,
-            shear_bond: 4e9,
-            eps0: 5e-5,
-            epsf: 2e-3,
-            cohesion: 6e6,
-            friction_angle: 25.0,
-            shear_ratio: 0.2,
-        };
-        let q = from_vars(&p, &to_vars(&p));
-        for (a, b) in [
-            (p.eps0, q.eps0),
-            (p.epsf, q.epsf),
-            (p.cohesion, q.cohesion),
-            (p.friction_angle, q.friction_angle),
-        ] {
-            assert!((a - b).abs() <= 1e-12 * a.abs(), "{a} {b}");
-        }
     }
 }

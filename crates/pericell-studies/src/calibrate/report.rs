@@ -18,8 +18,7 @@ use std::path::{Path, PathBuf};
 /// calibration's, uniaxial tension at the chosen orientation, with the
 /// calibrated `[model]`.
 pub fn calibrated_config(t: &TargetsFile, s: &CalibrationSummary) -> RunConfig {
-    let mut model = t.model.model.clone();
-    model.law = model.law.with_micro(&s.parameters);
+    let model = s.model.clone();
     RunConfig {
         version: CONFIG_VERSION,
         packing: PackingConfig {
@@ -41,7 +40,7 @@ pub fn calibrated_config(t: &TargetsFile, s: &CalibrationSummary) -> RunConfig {
         engine: EngineConfig::default(),
         control: Default::default(),
         output: OutputConfig::default(),
-        executor: Default::default(),
+        sweep_section: Default::default(),
     }
 }
 
@@ -230,7 +229,24 @@ fn parameter_rows(s: &CalibrationSummary) -> Vec<Vec<String>> {
         vec!["εf".into(), format!("{:.4e}", p.epsf)],
         vec!["c0".into(), format!("{:.4e} Pa", p.cohesion)],
         vec!["φ".into(), format!("{:.2}°", p.friction_angle)],
+        vec![
+            format!("[model] law = \"{}\"", s.model.law.tag()),
+            own_keys(&s.model),
+        ],
     ]
+}
+
+/// The calibrated variables in the family's own `[model]` keys.
+fn own_keys(model: &crate::model::ModelConfig) -> String {
+    let table = model.to_value();
+    model
+        .law
+        .calibration_variables()
+        .keys
+        .iter()
+        .map(|k| format!("{k} = {}", table[*k]))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// Angle, tension peak, compression peak.

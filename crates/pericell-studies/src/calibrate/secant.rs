@@ -13,8 +13,9 @@ use super::compression::Compression;
 use super::evaluate::Calibrator;
 use super::optimize::{broyden, Evaluation, SearchEnd};
 use super::stages::Cell;
-use super::{from_vars, to_vars, MicroParameters, Quantity, HI, LO};
+use super::Quantity;
 use crate::error::RunError;
+use crate::model::LawConfig;
 use nalgebra::DMatrix;
 
 /// Stages whose evaluations ran the tension and compression cells at the
@@ -36,7 +37,7 @@ type Point = ([f64; 3], [f64; 3], usize);
 /// The start of a joint secant search.
 struct Start {
     x: [f64; 3],
-    params: MicroParameters,
+    params: LawConfig,
     eval: Evaluation,
     jacobian: DMatrix<f64>,
 }
@@ -64,7 +65,7 @@ impl Calibrator<'_> {
                     }
                     y[k] = v.ln();
                 }
-                let x = to_vars(&r.parameters);
+                let x = r.variables;
                 Some(([x[0], x[1], x[2]], y, i))
             })
             .collect()
@@ -91,7 +92,7 @@ impl Calibrator<'_> {
         let rec = &self.history[best.2];
         Some(Start {
             x: best.0,
-            params: rec.parameters,
+            params: self.laws[best.2].clone(),
             eval: self.secant_eval(&rec.responses),
             jacobian,
         })
@@ -127,17 +128,18 @@ impl Calibrator<'_> {
             return Ok(c);
         }
         let base = start.params;
+        let b = self.bounds();
         let point = |x: &[f64]| {
-            let mut v = to_vars(&base);
+            let mut v = base.variables();
             v[..3].copy_from_slice(x);
-            from_vars(&base, &v)
+            base.with_variables(&v)
         };
         let res = broyden(
             &start.x,
             start.eval,
             &start.jacobian,
-            &LO[..3],
-            &HI[..3],
+            &b.lo[..3],
+            &b.hi[..3],
             0.5,
             max,
             false,

@@ -6,11 +6,9 @@
 use super::evaluate::Calibrator;
 use super::optimize::{broyden, nelder_mead, Evaluation, SearchEnd, SearchResult};
 use super::summary::{Limit, Orientations, StageSummary};
-use super::{
-    from_vars, scaled, to_vars, CellKind, CellResult, MicroParameters, Quantity, Responses,
-    TargetsFile, HI, LO,
-};
+use super::{scaled, CellKind, CellResult, MicroParameters, Quantity, Responses, TargetsFile};
 use crate::error::{invalid, RunError};
+use crate::model::LawConfig;
 use crate::studies::envelope::{
     add_angle, envelope_path_angles, DataPoint, EnvelopeData, EnvelopeOptions, EnvelopeReport,
     EnvelopeStudy, ParameterSet,
@@ -105,14 +103,15 @@ fn poisson_limit(t: &TargetsFile, nu: f64, (min, max): (f64, f64), reached: f64)
 pub(super) fn static_constants(
     t: &TargetsFile,
     packings: &[Packing],
-    p: &MicroParameters,
+    p: &LawConfig,
 ) -> Result<Vec<(f64, f64)>, RunError> {
+    let m = p.micro();
     packings
         .iter()
         .map(|pk| {
             let net = BondNetwork::build(pk, t.model.model.interaction_ratio)?;
             let solver = static_solver(t, pk, &net)?;
-            let c = solver.stiffness(p.young_bond, p.shear_bond)?;
+            let c = solver.stiffness(m.young_bond, m.shear_bond)?;
             let iso = nearest_isotropic(&c.voigt);
             Ok((iso.young, iso.poisson))
         })
@@ -120,8 +119,9 @@ pub(super) fn static_constants(
 }
 
 /// Start values of the inelastic parameters from scaling rules measured on
-/// random packings at I_r = 1.5 (module docs); φ from the targets' model.
-pub(super) fn start_parameters(t: &TargetsFile, e: &Elastic) -> MicroParameters {
+/// random packings at I_r = 1.5 (module docs), stated in the common
+/// micro-parameters; φ from the targets' model.
+pub(super) fn start_parameters(t: &TargetsFile, e: &Elastic) -> LawConfig {
     let eb = e.young_bond;
     let ft = t.targets.tensile_strength.value;
     let fc = t.targets.compressive_strength.value;
@@ -135,15 +135,16 @@ pub(super) fn start_parameters(t: &TargetsFile, e: &Elastic) -> MicroParameters 
     }
     .clamp(3.0, 300.0);
     let c_rel = (4.1 * (fc / ft / 10.4).powi(4)).clamp(0.5, 50.0);
-    MicroParameters {
+    let law = &t.model.model.law;
+    law.with_micro(&MicroParameters {
         young_bond: eb,
         shear_bond: e.shear_ratio * eb,
         eps0,
         epsf: k * eps0,
         cohesion: c_rel * eb * eps0,
-        friction_angle: t.model.model.law.micro().friction_angle,
+        friction_angle: law.micro().friction_angle,
         shear_ratio: e.shear_ratio,
-    }
+    })
 }
 
 /// Most brittle angle of `kind` among `cells` (least dissipated energy
@@ -163,8 +164,9 @@ pub(super) fn most_brittle(cells: &[CellResult], kind: CellKind) -> f64 {
 
 /// Why a lab target stayed out of tolerance after the joint search over
 /// (ε0, εf, c0, φ): the mechanism of the bond law that holds it.
-fn lab_reason(t: &TargetsFile, q: Quantity, y: f64, v: f64, p: &MicroParameters) -> String {
+fn lab_reason(t: &TargetsFile, q: Quantity, y: f64, v: f64, p: &LawConfig) -> String {
     let fc = t.targets.compressive_strength.value;
+    let p = p.micro();
     let searched = format!(
         "closest the joint search over ε0, εf, c0 and φ reached (φ = {:.1}°, c0/(E_b ε0) = \
          {:.1})",
@@ -258,15 +260,16 @@ impl Calibrator<'_> {
     pub fn fit_tension(
         &mut self,
         stage: &str,
-        p: &MicroParameters,
+        p: &LawConfig,
         cells: &[Cell],
         slope: f64,
         max: usize,
-    ) -> Result<(MicroParameters, SearchResult), RunError> {
+    ) -> Result<(LawConfig, SearchResult), RunError> {
         let qs = [Quantity::Tensile, Quantity::Softening];
         let soft = [Quantity::Softening];
         let (rec, _) = self.evaluate(stage, p, cells)?;
-        let xs = to_vars(p);
+        let xs = p.variables();
+        let b = self.bounds();
         let (e0, d0) = scaled_eval(self, &rec.responses, &qs, &soft);
         let mut shift = d0;
         let mut shifts = vec![(xs[1], d0)];
@@ -275,13 +278,13 @@ impl Calibrator<'_> {
             &[xs[1]],
             e0,
             &jac,
-            &[LO[1]],
-            &[HI[1]],
+            &[b.lo[1]],
+            &[b.hi[1]],
             1.0,
             max,
             true,
             &mut |v: &[f64]| {
-                let q = from_vars(p, &[xs[0] + shift, v[0], xs[2], xs[3]]);
+                let q = p.with_variables(&[xs[0] + shift, v[0], xs[2], xs[3]]);
                 let (rec, _) = self.evaluate(stage, &q, cells)?;
                 let (e, d) = scaled_eval(self, &rec.responses, &qs, &soft);
                 shift += d;
@@ -294,7 +297,10 @@ impl Calibrator<'_> {
             .find(|s| s.0 == res.x[0])
             .map_or(shift, |s| s.1);
         self.used += res.evaluations + 1;
-        Ok((from_vars(p, &[xs[0] + best, res.x[0], xs[2], xs[3]]), res))
+        Ok((
+            p.with_variables(&[xs[0] + best, res.x[0], xs[2], xs[3]]),
+            res,
+        ))
     }
 
     /// A limit when the tension fit could not reach the softening target.
@@ -305,6 +311,7 @@ impl Calibrator<'_> {
         let Some((v, tol, _)) = self.target(Quantity::Softening) else {
             return;
         };
+        let b = self.bounds();
         let y = v * res.best.residual[0].exp();
         if ((y - v) / v).abs() <= tol {
             return;
@@ -319,15 +326,15 @@ impl Calibrator<'_> {
                  without reaching it; the fracture energy grows with the particle radius r, so \
                  another `model.radius` (or another bond law) would change this",
                 self.t.targets.tensile_strength.value / 1e6,
-                1.0 + LO[1].exp(),
-                1.0 + HI[1].exp()
+                1.0 + b.lo[1].exp(),
+                1.0 + b.hi[1].exp()
             ),
         });
     }
 
     /// The orientation scan at `start`: tension and compression at every
     /// angle on the first seed; the most brittle angle of each.
-    pub fn orientation_scan(&mut self, start: &MicroParameters) -> Result<(f64, f64), RunError> {
+    pub fn orientation_scan(&mut self, start: &LawConfig) -> Result<(f64, f64), RunError> {
         let cells = self.scan_cells();
         let (_, scan) = self.evaluate("orientation", start, &cells)?;
         self.stage("orientation", 1, None);
@@ -357,7 +364,7 @@ impl Calibrator<'_> {
     /// When the biaxial run of `rec` has no peak beyond the target's
     /// tolerance, f_bc/f_c is a limit of this law (it hardens under
     /// biaxial confinement).
-    pub fn biaxial_limit(&mut self, r: &Responses, p: &MicroParameters) {
+    pub fn biaxial_limit(&mut self, r: &Responses, p: &LawConfig) {
         if r.biaxial_peak != Some(false) {
             return;
         }
@@ -379,7 +386,7 @@ impl Calibrator<'_> {
                  shear, and the confinement raises their Mohr–Coulomb strength. Reaching f_bc/f_c \
                  ≈ {v} needs a law with a compressive cap or damage in compression; φ is left at \
                  {}°",
-                p.friction_angle
+                p.micro().friction_angle
             ),
         });
         self.infeasible.push(Quantity::Biaxial);
@@ -388,7 +395,7 @@ impl Calibrator<'_> {
     /// Lab targets (envelope, triaxial, curve points) still out of
     /// tolerance at the calibrated `p` after the joint search: limits,
     /// with the closest value reached and the mechanism that holds them.
-    pub fn lab_limits(&mut self, p: &MicroParameters, cells: &[Cell]) -> Result<(), RunError> {
+    pub fn lab_limits(&mut self, p: &LawConfig, cells: &[Cell]) -> Result<(), RunError> {
         let Some(r) = self.known_responses(p, cells) else {
             return Ok(());
         };
@@ -417,7 +424,7 @@ impl Calibrator<'_> {
     /// most brittle?
     pub fn recheck_orientation(
         &mut self,
-        p: &MicroParameters,
+        p: &LawConfig,
         (theta_t, theta_c): (f64, f64),
     ) -> Result<Orientations, RunError> {
         let angles = self.t.calibration.orientations.clone();
@@ -456,7 +463,7 @@ impl Calibrator<'_> {
     /// study in `DIR/envelope/`.
     pub fn envelope_stage(
         &mut self,
-        p: &MicroParameters,
+        p: &LawConfig,
         theta_t: f64,
     ) -> Result<Option<EnvelopeReport>, RunError> {
         let t = self.t;
@@ -510,11 +517,11 @@ impl Calibrator<'_> {
     /// `staged_ok`): those still out of tolerance here become limits.
     pub fn joint_stage(
         &mut self,
-        p: &MicroParameters,
+        p: &LawConfig,
         cells: &[Cell],
         nvar: usize,
         (staged_ok, candidates): (bool, Vec<(Quantity, Limit)>),
-    ) -> Result<MicroParameters, RunError> {
+    ) -> Result<LawConfig, RunError> {
         let max = self.budget(usize::MAX);
         let (rec, _) = self.evaluate("joint", p, cells)?;
         for (q, l) in candidates {
@@ -533,19 +540,20 @@ impl Calibrator<'_> {
             misfit: m,
             good_enough: ok,
         };
-        let x0 = to_vars(p);
-        let base = *p;
+        let x0 = p.variables();
+        let b = self.bounds();
+        let base = p.clone();
         let phi = |x: &[f64]| if nvar == 4 { x[3] } else { x0[3] };
         let res = nelder_mead(
             &x0[..nvar],
             e0,
             0.1,
-            &LO[..nvar],
-            &HI[..nvar],
+            &b.lo[..nvar],
+            &b.hi[..nvar],
             0.01,
             max,
             &mut |x: &[f64]| {
-                let q = from_vars(&base, &[x[0], x[1], x[2], phi(x)]);
+                let q = base.with_variables(&[x[0], x[1], x[2], phi(x)]);
                 let (rec, _) = self.evaluate("joint", &q, cells)?;
                 let (m, ok) = self.misfit(&rec.responses, &qs);
                 Ok::<_, RunError>(Evaluation {
@@ -556,9 +564,6 @@ impl Calibrator<'_> {
             },
         )?;
         self.stage("joint", res.evaluations + 1, Some(res.end));
-        Ok(from_vars(
-            &base,
-            &[res.x[0], res.x[1], res.x[2], phi(&res.x)],
-        ))
+        Ok(base.with_variables(&[res.x[0], res.x[1], res.x[2], phi(&res.x)]))
     }
 }

@@ -5,6 +5,7 @@
 use super::evaluate::Calibrator;
 use super::optimize::SearchEnd;
 use super::{CellKind, CellResult, MicroParameters, Quantity, CALIBRATION_VERSION};
+use crate::model::{LawConfig, ModelConfig};
 use crate::stats::mean_std;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -112,8 +113,11 @@ pub enum CalibrationStatus {
 pub struct CalibrationSummary {
     /// Layout version.
     pub version: u32,
-    /// The calibrated parameters.
+    /// The calibrated parameters in the common micro-parameters.
     pub parameters: MicroParameters,
+    /// The calibrated `[model]` in the family's own keys (what
+    /// `calibrated.toml` holds).
+    pub model: ModelConfig,
     /// Interaction ratio.
     pub interaction_ratio: f64,
     /// Targets per quantity.
@@ -387,7 +391,7 @@ fn converged(targets: &BTreeMap<String, TargetValue>, ach: &BTreeMap<String, Ach
 
 /// What the summary needs besides the calibrator's state.
 pub(super) struct Final<'a> {
-    pub parameters: MicroParameters,
+    pub law: LawConfig,
     /// E and ν of each packing's static stiffness.
     pub statics: &'a [(f64, f64)],
     /// The final parameters on every seed.
@@ -428,7 +432,11 @@ pub(super) fn summarize(cal: &Calibrator<'_>, f: Final<'_>) -> CalibrationSummar
     };
     CalibrationSummary {
         version: CALIBRATION_VERSION,
-        parameters: f.parameters,
+        parameters: f.law.micro(),
+        model: ModelConfig {
+            law: f.law,
+            ..t.model.model.clone()
+        },
         interaction_ratio: t.model.model.interaction_ratio,
         converged,
         status,

@@ -21,10 +21,11 @@
 //! misfit `M = Σ w_i (r_i / tol_i)²`, `r_i` the relative error.
 
 use super::lab::{CurveTarget, EnvelopePoint, LabCheck, TriaxialPoint};
-use crate::experiment::config::{check_model, ConfigError, ExecutorConfig};
+use crate::experiment::config::{check_model, ConfigError};
 use crate::experiment::overrides::{parse_with, read_source, Override};
 use crate::model::{MicroParameters, ModelConfig};
 use crate::params::{Param, POLYDISPERSITY, RADIUS};
+use crate::sweep::ExecutorConfig;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};

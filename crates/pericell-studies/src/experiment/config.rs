@@ -40,165 +40,11 @@ pub struct RunConfig {
     /// What to write.
     #[serde(default)]
     pub output: OutputConfig,
-    /// Where the members of a study or batch of this config run (not part
-    /// of a member's config: changing it does not change results).
-    #[serde(default, skip_serializing_if = "ExecutorConfig::is_local")]
-    pub executor: ExecutorConfig,
-}
-
-/// Where a sweep's members run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, JsonSchema)]
-#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
-#[serde(rename_all = "kebab-case")]
-pub enum ExecutorKind {
-    /// In this process, on its threads.
-    #[default]
-    Local,
-    /// As a Slurm job array, one array per sweep.
-    Slurm,
-}
-
-impl ExecutorKind {
-    /// Its name in `[executor] kind` and `--executor`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Local => "local",
-            Self::Slurm => "slurm",
-        }
-    }
-}
-
-/// `[executor]`: where the members of a sweep run, and for Slurm how they
-/// are submitted.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct ExecutorConfig {
-    /// `local` (default) or `slurm`.
-    #[serde(default)]
-    pub kind: ExecutorKind,
-    /// Slurm partition (`--partition`); default the cluster's.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub partition: Option<String>,
-    /// Wall-time limit per member in minutes; a task's limit is this times
-    /// its members (`--time`). Default none (the partition's).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub minutes_per_member: Option<f64>,
-    /// CPUs of each task (`--cpus-per-task`), the threads its members use.
-    /// Default 1.
-    #[serde(default = "d_one")]
-    pub cpus_per_member: usize,
-    /// Memory per task (`--mem`, e.g. `4G`). Default the partition's.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub memory: Option<String>,
-    /// Account to charge (`--account`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub account: Option<String>,
-    /// Further `sbatch` arguments, e.g. `["--qos=short"]`.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub sbatch_args: Vec<String>,
-    /// Members run one after the other by one array task (for short
-    /// members: each task costs about a second of scheduling). Default 1.
-    #[serde(default = "d_one")]
-    pub members_per_task: usize,
-    /// Array tasks running at once (`--array=…%K`). Default no limit.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub max_running: Option<usize>,
-    /// Times a failed member is submitted again. Default 1.
-    #[serde(default = "d_one")]
-    pub retries: usize,
-    /// Seconds between two looks at the queue. Default 1.
-    #[serde(default = "d_poll")]
-    pub poll_seconds: f64,
-}
-
-fn d_one() -> usize {
-    1
-}
-fn d_poll() -> f64 {
-    1.0
-}
-
-impl Default for ExecutorConfig {
-    fn default() -> Self {
-        toml::from_str("").expect("defaults")
-    }
-}
-
-impl ExecutorConfig {
-    /// Whether it is the default local executor (not written out then).
-    pub fn is_local(&self) -> bool {
-        *self == Self::default()
-    }
-
-    /// Checks the settings; the error names the key.
-    pub fn check(&self, path: &Path) -> Result<(), ConfigError> {
-        let c = Checker { path };
-        for (key, v) in [
-            ("executor.cpus_per_member", self.cpus_per_member),
-            ("executor.members_per_task", self.members_per_task),
-        ] {
-            if v == 0 {
-                return Err(c.bad(key, v, "must be at least 1"));
-            }
-        }
-        if self.max_running == Some(0) {
-            return Err(c.bad("executor.max_running", 0, "must be at least 1"));
-        }
-        if let Some(m) = self
-            .minutes_per_member
-            .filter(|m| !(m.is_finite() && *m > 0.0))
-        {
-            return Err(c.bad("executor.minutes_per_member", m, "must be positive"));
-        }
-        if !(self.poll_seconds.is_finite() && (0.05..=600.0).contains(&self.poll_seconds)) {
-            return Err(c.bad(
-                "executor.poll_seconds",
-                self.poll_seconds,
-                "must be in [0.05, 600]",
-            ));
-        }
-        self.check_script_values(&c)
-    }
-
-    /// The values that go into a job script: one word each (partition,
-    /// memory, account), one argument each (`sbatch_args`), no control
-    /// characters — a newline would end the script's line and start a
-    /// command of its own.
-    fn check_script_values(&self, c: &Checker<'_>) -> Result<(), ConfigError> {
-        let words = [
-            ("executor.partition", &self.partition),
-            ("executor.memory", &self.memory),
-            ("executor.account", &self.account),
-        ];
-        for (key, v) in words {
-            if let Some(v) = v.as_deref().filter(|v| !is_word(v)) {
-                return Err(c.bad(
-                    key,
-                    v.escape_debug(),
-                    "must be one word of letters, digits and -_.,:=+@%/ (no spaces, quotes or \
-                     control characters)",
-                ));
-            }
-        }
-        for a in &self.sbatch_args {
-            if !a.starts_with('-') || a.chars().any(char::is_control) {
-                return Err(c.bad(
-                    "executor.sbatch_args",
-                    a.escape_debug(),
-                    "each entry must be one sbatch option (starting with `-`) without control \
-                     characters, e.g. \"--qos=short\"",
-                ));
-            }
-        }
-        Ok(())
-    }
-}
-
-/// A value safe as one word of a job script.
-fn is_word(v: &str) -> bool {
-    !v.is_empty()
-        && v.chars()
-            .all(|c| c.is_ascii_alphanumeric() || "-_.,:=+@%/".contains(c))
+    /// `[executor]` belongs to the sweeps, which read it from the same
+    /// file ([`crate::sweep::ExecutorConfig`]); a single run skips it.
+    #[serde(default, skip_serializing, rename = "executor")]
+    #[schemars(skip)]
+    pub sweep_section: serde::de::IgnoredAny,
 }
 
 /// `[packing]`: a file, or a generated packing.
@@ -812,7 +658,6 @@ impl RunConfig {
         if let Some(x) = self.output.at.iter().find(|x| !x.is_finite()) {
             return Err(c.bad("output.at", x, "give finite driving strains"));
         }
-        self.executor.check(path)?;
         Ok(())
     }
 
@@ -828,13 +673,6 @@ mod tests {
 
     fn parse(s: &str) -> Result<RunConfig, ConfigError> {
         RunConfig::parse(s, Path::new("test.toml"))
-    }
-
-    #[test]
-    fn executor_names_are_the_config_values() {
-        for kind in [ExecutorKind::Local, ExecutorKind::Slurm] {
-            assert_eq!(serde_json::to_value(kind).unwrap(), kind.name());
-        }
     }
 
     #[test]

@@ -15,9 +15,8 @@ pub mod simulate;
 pub mod summary;
 
 pub use config::{
-    ComponentKind, ConfigError, CustomComponent, CustomPath, EngineConfig, ExecutorConfig,
-    ExecutorKind, LoadingConfig, OutputConfig, OutputLevel, PackingConfig, Preset, RunConfig,
-    CONFIG_VERSION,
+    ComponentKind, ConfigError, CustomComponent, CustomPath, EngineConfig, LoadingConfig,
+    OutputConfig, OutputLevel, PackingConfig, Preset, RunConfig, CONFIG_VERSION,
 };
 pub use observe::{AtSampler, CellView, Observer, Recorder, Snapshot};
 pub use overrides::Override;

@@ -142,7 +142,6 @@ pub fn run_digest(cfg: &super::RunConfig, packing: &pericell_core::Packing) -> S
 pub fn digest_with(cfg: &super::RunConfig, packing: u64) -> String {
     let mut c = cfg.clone();
     c.packing.file = None;
-    c.executor = Default::default();
     let mut h = Fnv::default();
     h.write(serde_json::to_string(&c).unwrap_or_default().as_bytes());
     h.write(&packing.to_le_bytes());

@@ -2,7 +2,7 @@
 //! bilinear tensile damage and Mohr–Coulomb shear plasticity with damaged
 //! cohesion ([`DamagePlasticLaw`]).
 
-use super::{LawFamily, MicroParameters, ParamError};
+use super::{LawFamily, MicroParameters, ParamError, YadeMaterial, YadeValue};
 use pericell_core::law::{DamagePlasticField, DamagePlasticLaw};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
@@ -158,6 +158,54 @@ impl LawFamily for DamagePlastic {
             cohesion: m.cohesion,
             friction_angle: m.friction_angle,
             density: p.density,
+        }
+    }
+
+    fn variables(p: &DamagePlasticParams) -> [f64; 4] {
+        let epsf = p.epsf().unwrap_or(f64::NAN);
+        [
+            p.eps0.ln(),
+            (epsf / p.eps0 - 1.0).ln(),
+            (p.cohesion / (p.young_bond * p.eps0)).ln(),
+            p.friction_angle / 30.0,
+        ]
+    }
+
+    /// CPM with damLaw = 0 is the nearest YADE bond.
+    fn yade_material(p: &DamagePlasticParams) -> Option<YadeMaterial> {
+        use YadeValue::{Float, Int};
+        let m = Self::micro(p);
+        Some(YadeMaterial {
+            material: vec![
+                ("young", Float(m.young_bond)),
+                ("poisson", Float(m.shear_ratio)),
+                ("frictionAngle", Float(m.friction_angle.to_radians())),
+                ("sigmaT", Float(m.cohesion)),
+                ("epsCrackOnset", Float(m.eps0)),
+                ("relDuctility", Float(m.epsf / m.eps0)),
+                ("damLaw", Int(0)),
+                ("density", Float(p.density)),
+            ],
+            law: Vec::new(),
+            notes: vec![
+                "the paper's law (damage-plastic) mapped onto CpmMat with damLaw = 0: YADE's \
+                 bond differs (ScGeom kinematics, deleted bonds), so expect it a few per cent \
+                 softer and weaker and more brittle after the compressive peak; calibrate with \
+                 law = \"yade-cpm\" if the script must meet targets"
+                    .into(),
+            ],
+        })
+    }
+
+    fn with_variables(p: &DamagePlasticParams, x: &[f64; 4]) -> DamagePlasticParams {
+        let eps0 = x[0].exp();
+        DamagePlasticParams {
+            eps0,
+            epsf: Some(eps0 * (1.0 + x[1].exp())),
+            epsf_ratio: None,
+            cohesion: p.young_bond * eps0 * x[2].exp(),
+            friction_angle: 30.0 * x[3],
+            ..p.clone()
         }
     }
 }

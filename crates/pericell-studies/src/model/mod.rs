@@ -115,6 +115,75 @@ pub trait LawFamily {
     fn micro(p: &Self::Params) -> MicroParameters;
     /// `p` with the micro-parameters `m` (the rest kept).
     fn with_micro(p: &Self::Params, m: &MicroParameters) -> Self::Params;
+    /// Its calibration variables: the keys behind them and their bounds.
+    const VARIABLES: CalibrationVariables = CalibrationVariables::STRAIN_SOFTENING;
+    /// The calibration's variables of `p`, from the family's own keys
+    /// ([`CalibrationVariables`] says what each does).
+    fn variables(p: &Self::Params) -> [f64; 4];
+    /// `p` with the calibration's variables `x` (the rest kept).
+    fn with_variables(p: &Self::Params, x: &[f64; 4]) -> Self::Params;
+    /// `p` as YADE's CPM material and law, for `pericell export yade`;
+    /// none when YADE has no such bond.
+    fn yade_material(_p: &Self::Params) -> Option<YadeMaterial> {
+        None
+    }
+}
+
+/// A value of a YADE keyword argument.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum YadeValue {
+    /// A float.
+    Float(f64),
+    /// An integer.
+    Int(i64),
+    /// A boolean.
+    Bool(bool),
+}
+
+/// A bond in YADE's terms: the keyword arguments of `CpmMat(…)` and of
+/// `Law2_ScGeom_CpmPhys_Cpm(…)`, and what the user should know about the
+/// match.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct YadeMaterial {
+    /// `CpmMat` arguments.
+    pub material: Vec<(&'static str, YadeValue)>,
+    /// `Law2_ScGeom_CpmPhys_Cpm` arguments.
+    pub law: Vec<(&'static str, YadeValue)>,
+    /// How YADE's bond differs from this family's, if it does.
+    pub notes: Vec<String>,
+}
+
+/// The four scaled variables the calibration searches in, by role:
+///
+/// 0. the **strength scale**, ln of the tensile strain at the elastic
+///    limit: stresses scale with its exponential when the other three are
+///    held (the law is homogeneous of degree one in strain, limit strains
+///    and cohesion over stiffness), so f_t is put on target exactly;
+/// 1. the **ductility**, ln(εf/ε0 − 1): the softening measure;
+/// 2. the **cohesion ratio**, ln(c0/(E_b ε0)): f_c/f_t;
+/// 3. the **friction**, φ/30°: confinement, f_bc/f_c.
+///
+/// A family maps its own keys onto these ([`LawFamily::variables`]); the
+/// start values and the reports use the common [`MicroParameters`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CalibrationVariables {
+    /// The family's keys behind each variable, for reports.
+    pub keys: [&'static str; 4],
+    /// Lower bounds of the scaled variables.
+    pub lo: [f64; 4],
+    /// Upper bounds.
+    pub hi: [f64; 4],
+}
+
+impl CalibrationVariables {
+    /// Bounds of a strain-softening law with cohesion and friction: ε0 in
+    /// [1e-7, 0.1], εf/ε0 in [1.05, 2000], c0/(E_b ε0) in [0.02, 1000],
+    /// φ in [3°, 72°].
+    pub const STRAIN_SOFTENING: Self = Self {
+        keys: ["eps0", "epsf", "cohesion", "friction_angle"],
+        lo: [-16.1, -3.0, -3.9, 0.1],
+        hi: [-2.3, 7.6, 6.9, 2.4],
+    };
 }
 
 /// Runs generic code with the law of a [`LawConfig`] (static dispatch
@@ -209,6 +278,24 @@ macro_rules! law_families {
                 match self {
                     $(Self::$variant(p) => Self::$variant(<$family as LawFamily>::with_micro(p, m)),)+
                 }
+            }
+            /// The calibration's variables ([`LawFamily::variables`]).
+            pub fn variables(&self) -> [f64; 4] {
+                match self { $(Self::$variant(p) => <$family as LawFamily>::variables(p),)+ }
+            }
+            /// This law with the calibration's variables `x`.
+            pub fn with_variables(&self, x: &[f64; 4]) -> Self {
+                match self {
+                    $(Self::$variant(p) => Self::$variant(<$family as LawFamily>::with_variables(p, x)),)+
+                }
+            }
+            /// The law as YADE's material, if YADE has it.
+            pub fn yade_material(&self) -> Option<YadeMaterial> {
+                match self { $(Self::$variant(p) => <$family as LawFamily>::yade_material(p),)+ }
+            }
+            /// The family's calibration variables.
+            pub fn calibration_variables(&self) -> CalibrationVariables {
+                match self { $(Self::$variant(_) => <$family as LawFamily>::VARIABLES,)+ }
             }
             /// Checks the parameters by building the law.
             pub fn check(&self) -> Result<(), ParamError> {
@@ -421,6 +508,46 @@ pub fn model_schema(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Each family's calibration variables: the documented scaling of its
+    /// own keys, and back.
+    #[test]
+    fn calibration_variables_round_trip_in_each_family() {
+        let dp: ModelConfig = toml::from_str(
+            "young_bond = 2e10\neps0 = 5e-5\nepsf = 2e-3\ncohesion = 6e6\nfriction_angle = 25\n",
+        )
+        .unwrap();
+        let cpm: ModelConfig = toml::from_str(
+            "law = \"yade-cpm\"\nyoung = 2e10\nsigmaT = 6e6\nepsCrackOnset = 5e-5\n\
+             relDuctility = 40\nfrictionAngle = 0.4363323129985824\n",
+        )
+        .unwrap();
+        let expected = [
+            5e-5f64.ln(),
+            39f64.ln(),
+            (6e6 / (2e10 * 5e-5f64)).ln(),
+            25.0 / 30.0,
+        ];
+        for m in [dp, cpm] {
+            let x = m.law.variables();
+            for (a, b) in x.iter().zip(expected) {
+                assert!((a - b).abs() < 1e-12, "{}: {x:?}", m.law.tag());
+            }
+            let moved = [x[0] + 0.5, x[1] - 0.25, x[2] + 1.0, x[3] * 1.1];
+            let back = m.law.with_variables(&moved).variables();
+            for (a, b) in back.iter().zip(moved) {
+                assert!((a - b).abs() < 1e-12, "{}: {back:?}", m.law.tag());
+            }
+            // The elastic constants and the law's other keys are kept.
+            let q = m.law.with_variables(&moved);
+            assert_eq!(q.micro().young_bond, 2e10);
+            assert_eq!(q.density(), m.law.density());
+        }
+        assert_eq!(
+            LawConfig::default().calibration_variables().keys[2],
+            "cohesion"
+        );
+    }
 
     #[test]
     fn the_law_tag_picks_the_family_and_round_trips() {

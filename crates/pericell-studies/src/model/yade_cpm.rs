@@ -22,7 +22,10 @@
 //! | `neverDamage` | `CpmMat.neverDamage` | false | |
 //! | `density` | `CpmMat.density` | 4800 | kg/m³ |
 
-use super::{EngineDefaults, LawFamily, MicroParameters, ParamError};
+use super::{
+    CalibrationVariables, EngineDefaults, LawFamily, MicroParameters, ParamError, YadeMaterial,
+    YadeValue,
+};
 use pericell_core::{
     cpm::{CpmField, DamageLaw, YadeCpmLaw},
     dem::{DampingSign, TimestepRule},
@@ -218,6 +221,62 @@ impl LawFamily for YadeCpm {
             sigma_t: Some(m.cohesion),
             eps_crack_onset: Some(m.eps0),
             rel_ductility: Some(m.epsf / m.eps0),
+            ..p.clone()
+        }
+    }
+
+    const VARIABLES: CalibrationVariables = CalibrationVariables {
+        keys: ["epsCrackOnset", "relDuctility", "sigmaT", "frictionAngle"],
+        ..CalibrationVariables::STRAIN_SOFTENING
+    };
+
+    fn variables(p: &YadeCpmParams) -> [f64; 4] {
+        let nan = f64::NAN;
+        let eps0 = p.eps_crack_onset.unwrap_or(nan);
+        [
+            eps0.ln(),
+            (p.rel_ductility.unwrap_or(nan) - 1.0).ln(),
+            (p.sigma_t.unwrap_or(nan) / (p.young * eps0)).ln(),
+            p.friction_angle.to_degrees() / 30.0,
+        ]
+    }
+
+    fn yade_material(p: &YadeCpmParams) -> Option<YadeMaterial> {
+        use YadeValue::{Bool, Float, Int};
+        let nan = f64::NAN;
+        Some(YadeMaterial {
+            material: vec![
+                ("young", Float(p.young)),
+                ("poisson", Float(p.poisson)),
+                ("frictionAngle", Float(p.friction_angle)),
+                ("sigmaT", Float(p.sigma_t.unwrap_or(nan))),
+                ("epsCrackOnset", Float(p.eps_crack_onset.unwrap_or(nan))),
+                ("relDuctility", Float(p.rel_ductility.unwrap_or(nan))),
+                ("damLaw", Int(i64::from(p.dam_law))),
+                (
+                    "equivStrainShearContrib",
+                    Float(p.equiv_strain_shear_contrib),
+                ),
+                ("isoPrestress", Float(p.iso_prestress)),
+                ("neverDamage", Bool(p.never_damage)),
+                ("density", Float(p.density)),
+            ],
+            law: vec![
+                ("omegaThreshold", Float(p.omega_threshold)),
+                ("epsSoft", Float(p.eps_soft)),
+                ("relKnSoft", Float(p.rel_kn_soft)),
+            ],
+            notes: Vec::new(),
+        })
+    }
+
+    fn with_variables(p: &YadeCpmParams, x: &[f64; 4]) -> YadeCpmParams {
+        let eps0 = x[0].exp();
+        YadeCpmParams {
+            eps_crack_onset: Some(eps0),
+            rel_ductility: Some(1.0 + x[1].exp()),
+            sigma_t: Some(p.young * eps0 * x[2].exp()),
+            friction_angle: (30.0 * x[3]).to_radians(),
             ..p.clone()
         }
     }

@@ -238,8 +238,6 @@ pub struct BatchStudy {
     at: Vec<f64>,
     /// Per row: name, values, and its config or why it was refused.
     plan: Vec<PlannedRow>,
-    /// The base config's `[executor]`.
-    executor: crate::experiment::ExecutorConfig,
 }
 
 impl BatchStudy {
@@ -281,7 +279,6 @@ impl BatchStudy {
             observed,
             at: base.output.at.clone(),
             plan,
-            executor: base.executor.clone(),
         })
     }
 }
@@ -307,10 +304,6 @@ impl Study for BatchStudy {
 
     fn name(&self) -> &'static str {
         "batch"
-    }
-
-    fn executor(&self) -> Option<&crate::experiment::ExecutorConfig> {
-        Some(&self.executor)
     }
 
     fn members(&self) -> Result<Vec<SweepMember>, RunError> {
@@ -541,6 +534,9 @@ mod args {
                     .jobs
                     .map(|j| j.min(pericell_core::resources::thread_cap())),
             }
+        }
+        fn config_file(&self) -> Option<&Path> {
+            Some(&self.config)
         }
         fn study(self) -> Result<BatchStudy, RunError> {
             if let Some(j) = self.jobs {

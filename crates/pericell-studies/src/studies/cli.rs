@@ -4,8 +4,8 @@
 
 use super::Study;
 use crate::error::RunError;
-use crate::experiment::{ExecutorKind, Override, RunConfig};
-use crate::sweep::Local;
+use crate::experiment::{Override, RunConfig};
+use crate::sweep::{ExecutorConfig, ExecutorKind, Local};
 use std::path::{Path, PathBuf};
 
 /// The flags every study takes.
@@ -33,6 +33,16 @@ impl CommonArgs {
     /// `--executor`) applied.
     pub fn config(&self, path: &std::path::Path) -> Result<RunConfig, RunError> {
         Ok(RunConfig::load_with(path, &self.overrides())?)
+    }
+
+    /// The `[executor]` of the config at `path` (`-`: standard input) with
+    /// the `--set`s of `executor.*` and `--executor` applied; none without
+    /// a config (the study then runs in this process).
+    pub fn executor(&self, path: Option<&Path>) -> Result<Option<ExecutorConfig>, RunError> {
+        let Some(path) = path else {
+            return Ok(None);
+        };
+        Ok(Some(ExecutorConfig::load_with(path, &self.overrides())?))
     }
 
     /// The `--set`s, `--executor` last.
@@ -159,6 +169,11 @@ pub trait StudyArgs {
     fn common(&self) -> &CommonArgs;
     /// The study, its options checked.
     fn study(self) -> Result<Self::Study, RunError>;
+    /// The config file whose `[executor]` says where the members run
+    /// (none: in this process).
+    fn config_file(&self) -> Option<&Path> {
+        None
+    }
     /// How its members run when they run in this process.
     fn local(&self) -> Local {
         Local::default()

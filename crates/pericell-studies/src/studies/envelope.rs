@@ -643,10 +643,6 @@ impl Study for EnvelopeStudy {
         true
     }
 
-    fn executor(&self) -> Option<&crate::experiment::ExecutorConfig> {
-        Some(&self.sets[0].config.executor)
-    }
-
     fn members(&self) -> Result<Vec<SweepMember>, RunError> {
         let o = &self.options;
         let mut members = Vec::with_capacity(self.sets.len() * o.angles.len());
@@ -959,6 +955,9 @@ mod args {
         type Study = EnvelopeStudy;
         fn common(&self) -> &CommonArgs {
             &self.common
+        }
+        fn config_file(&self) -> Option<&Path> {
+            self.configs.first().map(PathBuf::as_path)
         }
         fn study(self) -> Result<EnvelopeStudy, RunError> {
             let mut options = EnvelopeOptions {

@@ -63,11 +63,6 @@ pub trait Study {
     ) -> Result<Vec<PathBuf>, RunError>;
     /// The report as lines for the terminal.
     fn lines(&self, report: &Self::Report) -> Vec<String>;
-    /// The `[executor]` of its config(s): where its members should run.
-    /// Default: none (in this process).
-    fn executor(&self) -> Option<&crate::experiment::ExecutorConfig> {
-        None
-    }
     /// Whether its analysis reads the members' `series.csv` (then a member
     /// config with `output.level = "summary"` is refused before any runs).
     /// Default: no.

@@ -294,10 +294,6 @@ impl Study for OrientationStudy {
         true
     }
 
-    fn executor(&self) -> Option<&crate::experiment::ExecutorConfig> {
-        Some(&self.base.executor)
-    }
-
     fn members(&self) -> Result<Vec<SweepMember>, RunError> {
         let mut out = Vec::new();
         for seed in self.packings() {
@@ -902,6 +898,9 @@ mod args {
         type Study = OrientationStudy;
         fn common(&self) -> &CommonArgs {
             &self.common
+        }
+        fn config_file(&self) -> Option<&Path> {
+            Some(&self.config)
         }
         fn study(self) -> Result<OrientationStudy, RunError> {
             let base = self.common.config(&self.config)?;

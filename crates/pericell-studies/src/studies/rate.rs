@@ -97,10 +97,6 @@ impl Study for RateStudy {
         true
     }
 
-    fn executor(&self) -> Option<&crate::experiment::ExecutorConfig> {
-        Some(&self.base.executor)
-    }
-
     fn members(&self) -> Result<Vec<SweepMember>, RunError> {
         Ok(self
             .rates
@@ -306,6 +302,9 @@ mod args {
         type Study = RateStudy;
         fn common(&self) -> &CommonArgs {
             &self.common
+        }
+        fn config_file(&self) -> Option<&Path> {
+            Some(&self.config)
         }
         fn study(self) -> Result<RateStudy, RunError> {
             RateStudy::new(self.common.config(&self.config)?, self.rates)

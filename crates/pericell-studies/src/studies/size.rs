@@ -282,10 +282,6 @@ impl Study for SizeStudy {
         true
     }
 
-    fn executor(&self) -> Option<&crate::experiment::ExecutorConfig> {
-        Some(&self.base.executor)
-    }
-
     fn members(&self) -> Result<Vec<SweepMember>, RunError> {
         Ok(self
             .plan
@@ -543,6 +539,9 @@ mod args {
         type Study = SizeStudy;
         fn common(&self) -> &CommonArgs {
             &self.common
+        }
+        fn config_file(&self) -> Option<&Path> {
+            Some(&self.config)
         }
         fn study(self) -> Result<SizeStudy, RunError> {
             let base = self.common.config(&self.config)?;

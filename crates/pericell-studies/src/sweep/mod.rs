@@ -30,12 +30,14 @@
 mod executor;
 mod member;
 mod resume;
+mod settings;
 pub mod slurm;
 mod task;
 
 pub use executor::{capped_threads, Done, Executor, Local};
 pub use member::{drive_curve, peak_row, MemberResult};
 pub use resume::{member_dir, FinishedMembers};
+pub use settings::{ExecutorConfig, ExecutorKind};
 pub use slurm::Slurm;
 pub use task::{run_members, status_of, TaskStatus, STATUS_FILE};
 
@@ -76,7 +78,7 @@ impl SweepOptions {
     /// The executor `settings` name: [`Local`] (`parallel_members` as
     /// there) or [`Slurm`].
     pub fn from_config(
-        settings: &crate::experiment::ExecutorConfig,
+        settings: &ExecutorConfig,
         parallel_members: Option<bool>,
     ) -> Result<Self, RunError> {
         Self::with_local(
@@ -91,11 +93,7 @@ impl SweepOptions {
     /// The one place an executor is chosen: the kind `settings` name
     /// (none: local), with `local` as the local executor's settings. Every
     /// command (CLI and Python) comes here, so a new kind is one arm.
-    pub fn with_local(
-        settings: Option<&crate::experiment::ExecutorConfig>,
-        local: Local,
-    ) -> Result<Self, RunError> {
-        use crate::experiment::ExecutorKind;
+    pub fn with_local(settings: Option<&ExecutorConfig>, local: Local) -> Result<Self, RunError> {
         let executor: Arc<dyn Executor> = match settings {
             None => Arc::new(local),
             Some(s) => match s.kind {
@@ -426,13 +424,6 @@ pub fn prepare_sweep(
     Ok(manifest)
 }
 
-/// `m` with the default `[executor]`.
-fn without_executor(m: &SweepMember) -> SweepMember {
-    let mut m = m.clone();
-    m.config.executor = Default::default();
-    m
-}
-
 /// Run `members` into `dir` (created if needed), resuming what a previous
 /// run of the same sweep finished. `progress` is called once before any
 /// member runs and after each member, from the thread that saw it finish.
@@ -444,8 +435,6 @@ pub fn run_sweep(
 ) -> Result<SweepResult, RunError> {
     let executor = &options.executor;
     let _lock = pericell_io::FolderLock::acquire(dir, "a pericell sweep")?;
-    let members: Vec<SweepMember> = members.iter().map(without_executor).collect();
-    let members = &members[..];
     let manifest = prepare_sweep(members, dir, executor.name())?;
     let total = members.len();
     let configs: Vec<RunConfig> = manifest

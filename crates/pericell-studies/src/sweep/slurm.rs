@@ -14,9 +14,9 @@
 
 use super::executor::{Done, Executor};
 use super::task::{clear_status, status_of};
+use super::ExecutorConfig;
 use super::SweepManifest;
 use crate::error::{invalid, io_err, RunError};
-use crate::experiment::ExecutorConfig;
 use pericell_io::{write_json, write_text_atomic};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
