@@ -254,6 +254,62 @@ fn det_sum<T: Sync>(items: &[T], f: impl Fn(&T) -> f64 + Sync) -> f64 {
 }
 
 impl Compactor {
+    /// The initial cloud: spheres of radii `rho` at uniform random centres
+    /// in a cube of packing fraction `initial_fraction`, at rest.
+    fn cloud(
+        spec: &PackingSpec,
+        params: &CompactionParams,
+        rho: Vec<f64>,
+    ) -> Result<Self, CoreError> {
+        let n = spec.particles;
+        let rho_max = rho.iter().cloned().fold(0.0, f64::max);
+        let mass: Vec<f64> = rho.iter().map(|r| r.powi(3)).collect();
+        let solid: f64 = rho
+            .iter()
+            .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
+            .sum();
+        let edge = (solid / params.initial_fraction).cbrt();
+        // The jammed cell must stay wider than twice the Verlet cutoff.
+        if (solid / 0.7).cbrt() <= 2.0 * (2.0 * rho_max + SKIN) {
+            return Err(CoreError::InvalidParameter {
+                name: "particles",
+                value: n as f64,
+                reason: "too few spheres for a periodic cell; use at least 50",
+            });
+        }
+        let mut rp = RandomStream::new(spec.seed, Stream::Positions);
+        let s: Vec<Vec3> = (0..n)
+            .map(|_| Vec3::new(rp.uniform(), rp.uniform(), rp.uniform()))
+            .collect();
+        Ok(Compactor {
+            rho,
+            mass,
+            s_built: s.clone(),
+            s,
+            v: vec![Vec3::zeros(); n],
+            out: Vec::with_capacity(n),
+            edge,
+            edge_built: edge,
+            rho_max,
+            nb_start: Vec::new(),
+            nb_j: Vec::new(),
+            nb_k: Vec::new(),
+            rebuilds: 0,
+        })
+    }
+
+    /// The mean stress of a jammed packing of mean overlap `overlap`:
+    /// `p = z N δ̄ / (3V)`, `z = 6` (isostatic frictionless coordination).
+    fn pressure_for(&self, overlap: f64) -> f64 {
+        6.0 * self.rho.len() as f64 * overlap / (3.0 * self.volume())
+    }
+
+    /// The pressure below which the packing counts as unjammed: 2 % of the
+    /// pressure at the target overlap.
+    fn pressure_floor(&self, target_overlap: f64) -> f64 {
+        0.02 * self.pressure_for(target_overlap)
+    }
+
     fn volume(&self) -> f64 {
         self.edge.powi(3)
     }
@@ -515,8 +571,30 @@ pub fn generate_packing(
 ) -> Result<(Packing, GenerationReport), CoreError> {
     spec.validate()?;
     params.validate()?;
-    let n = spec.particles;
-    let p = spec.polydispersity;
+    let rho = reduced_radii(spec);
+    let rho_min = rho.iter().cloned().fold(f64::INFINITY, f64::min);
+    let mut c = Compactor::cloud(spec, params, rho)?;
+    // Stable time step of the lightest sphere (contact stiffness 1).
+    let mut fire = Fire::new(0.1 * rho_min.powf(1.5));
+    c.rebuild()?;
+    // The minimizations between compaction runs count as relaxation.
+    let (compaction_steps, relaxation_steps) = compact(&mut c, &mut fire, params, progress)?;
+    let (relaxation_steps, unbalanced) =
+        relax(&mut c, &mut fire, params, progress, relaxation_steps)?;
+    c.rebuild()?; // wraps and sorts by bin for locality downstream
+    into_packing(
+        &c,
+        spec.radius,
+        compaction_steps,
+        relaxation_steps,
+        unbalanced,
+    )
+}
+
+/// Radii in mean radii: uniform in `1 ± p`, rescaled so that their mean is
+/// exactly 1 (lengths of the protocol are in mean radii).
+fn reduced_radii(spec: &PackingSpec) -> Vec<f64> {
+    let (n, p) = (spec.particles, spec.polydispersity);
     let mut rr = RandomStream::new(spec.seed, Stream::Radii);
     let rho: Vec<f64> = (0..n)
         .map(|_| {
@@ -527,137 +605,161 @@ pub fn generate_packing(
             }
         })
         .collect();
-    // Rescale so the mean radius is exactly 1.
     let mean = rho.iter().sum::<f64>() / n as f64;
-    let rho: Vec<f64> = rho.iter().map(|r| r / mean).collect();
-    let rho_max = rho.iter().cloned().fold(0.0, f64::max);
-    let rho_min = rho.iter().cloned().fold(f64::INFINITY, f64::min);
-    let mass: Vec<f64> = rho.iter().map(|r| r.powi(3)).collect();
-    let solid: f64 = rho
-        .iter()
-        .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
-        .sum();
-    let edge = (solid / params.initial_fraction).cbrt();
-    // The jammed cell must stay wider than twice the Verlet cutoff.
-    if (solid / 0.7).cbrt() <= 2.0 * (2.0 * rho_max + SKIN) {
-        return Err(CoreError::InvalidParameter {
-            name: "particles",
-            value: n as f64,
-            reason: "too few spheres for a periodic cell; use at least 50",
-        });
-    }
-    let mut rp = RandomStream::new(spec.seed, Stream::Positions);
-    let s: Vec<Vec3> = (0..n)
-        .map(|_| Vec3::new(rp.uniform(), rp.uniform(), rp.uniform()))
-        .collect();
-    let mut c = Compactor {
-        rho,
-        mass,
-        s_built: s.clone(),
-        s,
-        v: vec![Vec3::zeros(); n],
-        out: Vec::with_capacity(n),
-        edge,
-        edge_built: edge,
-        rho_max,
-        nb_start: Vec::new(),
-        nb_j: Vec::new(),
-        nb_k: Vec::new(),
-        rebuilds: 0,
-    };
-    // Stable time step of the lightest sphere (contact stiffness 1).
-    let mut fire = Fire::new(0.1 * rho_min.powf(1.5));
-    c.rebuild()?;
-    // p = z N δ̄ / (3V), z = 6 (isostatic frictionless coordination).
-    let pressure_for = |c: &Compactor, overlap: f64| 6.0 * n as f64 * overlap / (3.0 * c.volume());
+    rho.iter().map(|r| r / mean).collect()
+}
 
-    // 1. Dynamic compaction past jamming, to the overlap `compaction_overlap`,
-    //    after the random cloud's chance overlaps have been pushed apart. The
-    //    pressure during fast compaction is partly dynamic: if the minimized
-    //    packing turns out loose, compaction resumes.
+/// Phase 1: dynamic compaction past jamming, to the overlap
+/// `compaction_overlap`, after the random cloud's chance overlaps have been
+/// pushed apart. The pressure during fast compaction is partly dynamic: if
+/// the minimized packing turns out loose, compaction resumes. Returns the
+/// compaction steps and the steps of the minimizations in between.
+fn compact(
+    c: &mut Compactor,
+    fire: &mut Fire,
+    params: &CompactionParams,
+    progress: &mut dyn FnMut(&GenerationProgress),
+) -> Result<(usize, usize), CoreError> {
     let target = params.target_overlap;
-    let floor = |c: &Compactor| 0.02 * pressure_for(c, target);
-    let (mut step, _) = c.minimize(&mut fire, 1e-2, 0.05 * floor(&c), params.max_steps)?;
+    let floor = 0.05 * c.pressure_floor(target);
+    let (mut step, _) = c.minimize(fire, 1e-2, floor, params.max_steps)?;
     let mut relaxation_steps = 0;
     loop {
-        loop {
-            c.forces();
-            let pr = c.pressure() / pressure_for(&c, params.compaction_overlap);
-            if step % 250 == 0 {
-                progress(&GenerationProgress {
-                    phase: Phase::Compaction,
-                    step,
-                    packing_fraction: c.packing_fraction(),
-                    pressure_ratio: pr,
-                    unbalanced: c.unbalanced(),
-                });
-            }
-            if pr >= 0.95 || step >= params.max_steps {
-                break;
-            }
-            let disp = c.fire_step(&mut fire);
-            c.scale(-params.max_strain_per_step * (1.0 - pr).clamp(0.0, 1.0))?;
-            if c.needs_rebuild(disp) {
-                c.rebuild()?;
-            }
-            step += 1;
-        }
-        let f = floor(&c);
-        let (st, _) = c.minimize(&mut fire, ROUGH, f, params.max_steps)?;
+        step = shrink_under_servo(c, fire, params, step, progress)?;
+        let f = c.pressure_floor(target);
+        let (st, _) = c.minimize(fire, ROUGH, f, params.max_steps)?;
         relaxation_steps += st;
         if c.pressure() >= f || step >= params.max_steps {
-            break;
+            return Ok((step, relaxation_steps));
         }
     }
-    let compaction_steps = step;
+}
 
-    // 2. Relaxation: minimize, then expand affinely towards the target mean
-    //    overlap and minimize again; a step that unjams the packing is
-    //    halved and retried from the compressed side.
-    let mut unbalanced;
-    let mut last_jammed_edge = c.edge;
-    let mut shrink = 1.0;
+/// Shrinks the cell under the pressure servo, from compaction step `step`,
+/// until the packing carries 95 % of the compaction pressure (or the step
+/// limit); returns the step reached.
+fn shrink_under_servo(
+    c: &mut Compactor,
+    fire: &mut Fire,
+    params: &CompactionParams,
+    mut step: usize,
+    progress: &mut dyn FnMut(&GenerationProgress),
+) -> Result<usize, CoreError> {
+    loop {
+        c.forces();
+        let pr = c.pressure() / c.pressure_for(params.compaction_overlap);
+        if step.is_multiple_of(250) {
+            progress(&GenerationProgress {
+                phase: Phase::Compaction,
+                step,
+                packing_fraction: c.packing_fraction(),
+                pressure_ratio: pr,
+                unbalanced: c.unbalanced(),
+            });
+        }
+        if pr >= 0.95 || step >= params.max_steps {
+            return Ok(step);
+        }
+        let disp = c.fire_step(fire);
+        c.scale(-params.max_strain_per_step * (1.0 - pr).clamp(0.0, 1.0))?;
+        if c.needs_rebuild(disp) {
+            c.rebuild()?;
+        }
+        step += 1;
+    }
+}
+
+/// Phase 2: minimize, then expand affinely towards the target mean overlap
+/// and minimize again, until the packing is jammed within 1.5× the target
+/// (or after 40 rounds); then minimize to `force_tolerance`. `steps` are
+/// the relaxation steps so far; returns them with this phase's added, and
+/// the final unbalanced-force ratio.
+fn relax(
+    c: &mut Compactor,
+    fire: &mut Fire,
+    params: &CompactionParams,
+    progress: &mut dyn FnMut(&GenerationProgress),
+    mut steps: usize,
+) -> Result<(usize, f64), CoreError> {
+    let target = params.target_overlap;
+    let mut expansion = Expansion::new(c.edge);
     let mut rounds = 0;
     loop {
-        let f = floor(&c);
-        let (st, unb) = c.minimize(&mut fire, ROUGH, f, params.max_steps)?;
-        relaxation_steps += st;
-        unbalanced = unb;
+        let f = c.pressure_floor(target);
+        let (st, unbalanced) = c.minimize(fire, ROUGH, f, params.max_steps)?;
+        steps += st;
         let (overlap, _) = c.contact_state();
         let jammed = c.pressure() >= f;
         progress(&GenerationProgress {
             phase: Phase::Relaxation,
-            step: relaxation_steps,
+            step: steps,
             packing_fraction: c.packing_fraction(),
-            pressure_ratio: c.pressure() / pressure_for(&c, target),
+            pressure_ratio: c.pressure() / c.pressure_for(target),
             unbalanced,
         });
         rounds += 1;
         if jammed && overlap <= 1.5 * target || rounds > 40 {
             break;
         }
-        if jammed {
-            last_jammed_edge = c.edge;
-            // Aim at a fifth of the way down (or the target), in log steps;
-            // an affine stretch e lowers every overlap by about 2 e ρ̄.
-            let aim = (overlap / 5.0).max(0.75 * target);
-            c.scale(shrink * (overlap - aim) / 2.0)?;
-        } else {
-            // Unjammed: go back halfway to the last jammed size.
-            shrink *= 0.5;
-            let e = c.edge;
-            c.scale((0.5 * (last_jammed_edge + e)) / e - 1.0)?;
-        }
+        expansion.step(c, jammed, overlap, target)?;
         c.rebuild()?;
     }
     // Stop early should the packing come apart (it then has no overlaps).
-    let f = 0.01 * floor(&c);
-    let (st, unb) = c.minimize(&mut fire, params.force_tolerance, f, params.max_steps)?;
-    relaxation_steps += st;
-    unbalanced = unb;
-    c.rebuild()?; // wraps and sorts by bin for locality downstream
+    let f = 0.01 * c.pressure_floor(target);
+    let (st, unbalanced) = c.minimize(fire, params.force_tolerance, f, params.max_steps)?;
+    Ok((steps + st, unbalanced))
+}
 
-    let r = spec.radius;
+/// The affine expansions of the relaxation: a step that unjams the packing
+/// is halved and retried from the compressed side.
+struct Expansion {
+    /// Cell edge at the last jammed state.
+    last_jammed_edge: f64,
+    /// Factor of the expansion steps, halved at every unjamming.
+    shrink: f64,
+}
+
+impl Expansion {
+    fn new(edge: f64) -> Self {
+        Self {
+            last_jammed_edge: edge,
+            shrink: 1.0,
+        }
+    }
+
+    /// Expands a jammed packing of mean overlap `overlap` towards
+    /// `target`, or takes an unjammed one back halfway.
+    fn step(
+        &mut self,
+        c: &mut Compactor,
+        jammed: bool,
+        overlap: f64,
+        target: f64,
+    ) -> Result<(), CoreError> {
+        if jammed {
+            self.last_jammed_edge = c.edge;
+            // Aim at a fifth of the way down (or the target), in log steps;
+            // an affine stretch e lowers every overlap by about 2 e ρ̄.
+            let aim = (overlap / 5.0).max(0.75 * target);
+            c.scale(self.shrink * (overlap - aim) / 2.0)
+        } else {
+            // Unjammed: go back halfway to the last jammed size.
+            self.shrink *= 0.5;
+            let e = c.edge;
+            c.scale((0.5 * (self.last_jammed_edge + e)) / e - 1.0)
+        }
+    }
+}
+
+/// The packing in metres (mean radius `r`) and the report of the
+/// generation.
+fn into_packing(
+    c: &Compactor,
+    r: f64,
+    compaction_steps: usize,
+    relaxation_steps: usize,
+    unbalanced: f64,
+) -> Result<(Packing, GenerationReport), CoreError> {
     let cell = PeriodicCell::cube(c.edge * r)?;
     let positions: Vec<Vec3> = c.s.iter().map(|s| s * (c.edge * r)).collect();
     let radii: Vec<f64> = c.rho.iter().map(|x| x * r).collect();
