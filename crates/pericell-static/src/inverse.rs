@@ -183,6 +183,48 @@ pub fn calibrate(
     poisson: f64,
     options: &CalibrationOptions,
 ) -> Result<Calibration, InverseError> {
+    check_request(young, poisson, options)?;
+    let amax = options.max_shear_ratio;
+    let c = solver.bond_volume_fraction();
+    let (e_b0, alpha0) =
+        invert_isotropic_estimate_scaled(c, solver.mean_shear_scale(), young, poisson);
+    let closed_form = ClosedFormStart {
+        young_bond: e_b0,
+        shear_ratio: alpha0,
+    };
+    let nu_tol = options.tolerance * poisson.abs().max(0.1);
+    // Ends of the range, at the closed-form E_b (any E_b gives the same ν).
+    let e_ref = e_b0.abs().max(f64::MIN_POSITIVE);
+    let (e_lo, nu_max) = evaluate(solver, e_ref, 0.0)?;
+    let (e_hi, nu_min) = evaluate(solver, e_ref, amax)?;
+    let search = Search {
+        solver,
+        young,
+        poisson,
+        nu_tol,
+        nu_range: [nu_min, nu_max],
+        max_shear_ratio: amax,
+        closed_form,
+    };
+    if !(poisson <= nu_max + nu_tol && poisson >= nu_min - nu_tol) {
+        return Err(search.out_of_range());
+    }
+    // A target at an end of the range needs no solve beyond those two.
+    if (nu_max - poisson).abs() <= nu_tol {
+        return Ok(search.finish(0.0, e_ref, e_lo, nu_max, 2));
+    }
+    if (nu_min - poisson).abs() <= nu_tol {
+        return Ok(search.finish(amax, e_ref, e_hi, nu_min, 2));
+    }
+    search.correct(alpha0, e_ref, options)
+}
+
+/// Refuses a target that is no elastic material and invalid options.
+fn check_request(
+    young: f64,
+    poisson: f64,
+    options: &CalibrationOptions,
+) -> Result<(), InverseError> {
     if !(young.is_finite() && young > 0.0 && poisson > -1.0 && poisson < 0.5) {
         return Err(InverseError::InvalidTarget { young, poisson });
     }
@@ -201,105 +243,136 @@ pub fn calibrate(
             reason: "must be in (0, 1)",
         });
     }
-    let c = solver.bond_volume_fraction();
-    let (e_b0, alpha0) =
-        invert_isotropic_estimate_scaled(c, solver.mean_shear_scale(), young, poisson);
-    let closed_form = ClosedFormStart {
-        young_bond: e_b0,
-        shear_ratio: alpha0,
-    };
-    let nu_tol = options.tolerance * poisson.abs().max(0.1);
-    let e_tol = options.tolerance * young;
-    // Ends of the range, at the closed-form E_b (any E_b gives the same ν).
-    let e_ref = e_b0.abs().max(f64::MIN_POSITIVE);
-    let (e_lo, nu_max) = evaluate(solver, e_ref, 0.0)?;
-    let (e_hi, nu_min) = evaluate(solver, e_ref, amax)?;
-    let mut solves = 2;
-    let nu_range = [nu_min, nu_max];
-    let out_of_range = || InverseError::PoissonOutOfRange {
-        target: poisson,
-        min: nu_min,
-        max: nu_max,
-        interaction_ratio: solver.interaction_ratio(),
-        max_shear_ratio: amax,
-    };
-    if !(poisson <= nu_max + nu_tol && poisson >= nu_min - nu_tol) {
-        return Err(out_of_range());
+    Ok(())
+}
+
+/// One calibration: the target, its tolerance on `ν`, and what every
+/// result reports beside the moduli.
+struct Search<'a> {
+    solver: &'a StaticSolver,
+    /// Target `E` (Pa).
+    young: f64,
+    /// Target `ν`.
+    poisson: f64,
+    /// Absolute tolerance on `ν`.
+    nu_tol: f64,
+    /// `[ν_min, ν_max]` of the packing.
+    nu_range: [f64; 2],
+    /// Largest `α` considered.
+    max_shear_ratio: f64,
+    /// The closed-form estimate the corrections start from.
+    closed_form: ClosedFormStart,
+}
+
+impl Search<'_> {
+    /// The error for a target `ν` outside the range.
+    fn out_of_range(&self) -> InverseError {
+        InverseError::PoissonOutOfRange {
+            target: self.poisson,
+            min: self.nu_range[0],
+            max: self.nu_range[1],
+            interaction_ratio: self.solver.interaction_ratio(),
+            max_shear_ratio: self.max_shear_ratio,
+        }
     }
-    let finish = |alpha: f64, e_b: f64, e: f64, nu: f64, solves: usize| {
+
+    /// The calibration at `α` from a solve at `E_b` that gave `E`, `ν`.
+    fn finish(&self, alpha: f64, e_b: f64, e: f64, nu: f64, solves: usize) -> Calibration {
         // The stiffness is linear in E_b at fixed α: scaling E_b by E*/E
         // scales E by the same factor and leaves ν unchanged.
-        let scale = young / e;
+        let scale = self.young / e;
         Calibration {
             young_bond: e_b * scale,
             shear_bond: alpha * e_b * scale,
             shear_ratio: alpha,
-            target_e: young,
-            target_nu: poisson,
+            target_e: self.young,
+            target_nu: self.poisson,
             achieved_e: e * scale,
             achieved_nu: nu,
-            nu_range,
+            nu_range: self.nu_range,
             iterations: solves,
-            closed_form,
-            interaction_ratio: solver.interaction_ratio(),
+            closed_form: self.closed_form,
+            interaction_ratio: self.solver.interaction_ratio(),
         }
-    };
-    if (nu_max - poisson).abs() <= nu_tol {
-        return Ok(finish(0.0, e_ref, e_lo, nu_max, solves));
     }
-    if (nu_min - poisson).abs() <= nu_tol {
-        return Ok(finish(amax, e_ref, e_hi, nu_min, solves));
-    }
-    // Bracket (ν decreases with α): lo has ν > ν*, hi has ν < ν*.
-    let mut lo = (0.0, nu_max);
-    let mut hi = (amax, nu_min);
-    let mut prev: Option<(f64, f64)> = None;
-    let mut alpha = if alpha0 > 0.0 && alpha0 < amax {
-        alpha0
-    } else {
-        interpolate(lo, hi, poisson)
-    };
-    let mut e_b = e_ref;
-    let mut last_nu = f64::NAN;
-    while solves < options.max_iterations + 2 {
-        let (e, nu) = evaluate(solver, e_b, alpha)?;
-        solves += 1;
-        last_nu = nu;
-        if (nu - poisson).abs() <= nu_tol {
-            let cal = finish(alpha, e_b, e, nu, solves);
-            debug_assert!((cal.achieved_e - young).abs() <= e_tol);
-            return Ok(cal);
-        }
-        e_b *= young / e;
-        if nu > poisson {
-            lo = (alpha, nu);
+
+    /// The corrections: a safeguarded secant on `α` from `alpha0` (the
+    /// closed form's, when inside `(0, α_max)`) with `E_b` rescaled by
+    /// `E*/E` after every solve, starting at `E_b = e_ref` (the two ends
+    /// of the range count as the first two solves).
+    fn correct(
+        &self,
+        alpha0: f64,
+        e_ref: f64,
+        options: &CalibrationOptions,
+    ) -> Result<Calibration, InverseError> {
+        let (young, poisson) = (self.young, self.poisson);
+        let e_tol = options.tolerance * young;
+        let [nu_min, nu_max] = self.nu_range;
+        let amax = self.max_shear_ratio;
+        // Bracket (ν decreases with α): lo has ν > ν*, hi has ν < ν*.
+        let mut lo = (0.0, nu_max);
+        let mut hi = (amax, nu_min);
+        let mut prev: Option<(f64, f64)> = None;
+        let mut alpha = if alpha0 > 0.0 && alpha0 < amax {
+            alpha0
         } else {
-            hi = (alpha, nu);
-        }
-        // Secant through the last two points, kept strictly inside the
-        // bracket; regula falsi on the bracket otherwise.
-        let mut next = match prev {
-            Some((a0, n0)) if (nu - n0).abs() > 0.0 => {
-                alpha + (poisson - nu) * (alpha - a0) / (nu - n0)
-            }
-            _ => interpolate(lo, hi, poisson),
+            interpolate(lo, hi, poisson)
         };
-        let (a, b) = (lo.0.min(hi.0), lo.0.max(hi.0));
-        let margin = 1e-3 * (b - a);
-        if !(next.is_finite() && next > a + margin && next < b - margin) {
-            next = interpolate(lo, hi, poisson);
-            if !(next > a + margin && next < b - margin) {
-                next = 0.5 * (a + b);
+        let mut e_b = e_ref;
+        let mut last_nu = f64::NAN;
+        let mut solves = 2;
+        while solves < options.max_iterations + 2 {
+            let (e, nu) = evaluate(self.solver, e_b, alpha)?;
+            solves += 1;
+            last_nu = nu;
+            if (nu - poisson).abs() <= self.nu_tol {
+                let cal = self.finish(alpha, e_b, e, nu, solves);
+                debug_assert!((cal.achieved_e - young).abs() <= e_tol);
+                return Ok(cal);
             }
+            e_b *= young / e;
+            if nu > poisson {
+                lo = (alpha, nu);
+            } else {
+                hi = (alpha, nu);
+            }
+            let next = next_alpha((alpha, nu), prev, lo, hi, poisson);
+            prev = Some((alpha, nu));
+            alpha = next;
         }
-        prev = Some((alpha, nu));
-        alpha = next;
+        Err(InverseError::NotConverged {
+            iterations: solves,
+            nu: last_nu,
+            target: poisson,
+        })
     }
-    Err(InverseError::NotConverged {
-        iterations: solves,
-        nu: last_nu,
-        target: poisson,
-    })
+}
+
+/// The next `α` after the solve `last = (α, ν)`: the secant through the
+/// last two points, kept strictly inside the bracket `lo`, `hi`; regula
+/// falsi on the bracket otherwise, and its middle as the last resort.
+fn next_alpha(
+    last: (f64, f64),
+    prev: Option<(f64, f64)>,
+    lo: (f64, f64),
+    hi: (f64, f64),
+    target: f64,
+) -> f64 {
+    let (alpha, nu) = last;
+    let mut next = match prev {
+        Some((a0, n0)) if (nu - n0).abs() > 0.0 => alpha + (target - nu) * (alpha - a0) / (nu - n0),
+        _ => interpolate(lo, hi, target),
+    };
+    let (a, b) = (lo.0.min(hi.0), lo.0.max(hi.0));
+    let margin = 1e-3 * (b - a);
+    if !(next.is_finite() && next > a + margin && next < b - margin) {
+        next = interpolate(lo, hi, target);
+        if !(next > a + margin && next < b - margin) {
+            next = 0.5 * (a + b);
+        }
+    }
+    next
 }
 
 /// The `α` where the straight line through `lo` and `hi` reaches `ν*`.
