@@ -64,144 +64,181 @@ pub fn read_spherepack(path: impl AsRef<Path>) -> Result<Packing, IoError> {
 
 /// Parse the text of a `SpherePack` file; `source` names it in errors.
 pub fn parse_spherepack(text: &str, source: &Path) -> Result<Packing, IoError> {
-    let err = |line: usize, problem: SpherePackProblem| IoError::SpherePack {
+    let err = |(line, problem): (usize, SpherePackProblem)| IoError::SpherePack {
         path: source.to_path_buf(),
         line,
         problem,
     };
-    let mut header: Option<(usize, [f64; 3])> = None;
-    let mut cell_line: Option<(usize, [f64; 9])> = None;
-    let mut positions = Vec::new();
-    let mut radii = Vec::new();
-    let mut lines = Vec::new();
-    let mut last_line = 0;
     // A byte-order mark is not part of the text.
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let file = FileLines::read(text).map_err(err)?;
+    if file.positions.is_empty() {
+        return Err(err((file.last_line.max(1), SpherePackProblem::Empty)));
+    }
+    let cell = periodic_cell(file.header, file.cell_line).map_err(err)?;
+    check_near_box(&cell, &file.positions, &file.lines).map_err(err)?;
+    let invalid = |e| IoError::InvalidPacking {
+        path: source.to_path_buf(),
+        source: e,
+    };
+    let packing = packing_keeping_inside(cell, file.positions, file.radii).map_err(invalid)?;
+    check_geometry(&packing, &file.lines).map_err(err)?;
+    Ok(packing)
+}
 
-    for (idx, raw) in text.lines().enumerate() {
-        let ln = idx + 1;
-        last_line = ln;
-        let line = raw.trim();
+/// What the lines of a file say, each line read on its own; every entry
+/// keeps its line number for the messages.
+#[derive(Default)]
+struct FileLines {
+    /// `##PERIODIC::` edge lengths.
+    header: Option<(usize, [f64; 3])>,
+    /// `##USER-DATA:: pericell-cell` rows of `H`.
+    cell_line: Option<(usize, [f64; 9])>,
+    positions: Vec<Vec3>,
+    radii: Vec<f64>,
+    /// Line of each sphere.
+    lines: Vec<usize>,
+    /// Number of the last line (for an empty file's message).
+    last_line: usize,
+}
+
+impl FileLines {
+    /// Reads every line; the first bad one stops the reading.
+    fn read(text: &str) -> Result<Self, (usize, SpherePackProblem)> {
+        let mut file = Self::default();
+        for (idx, raw) in text.lines().enumerate() {
+            let ln = idx + 1;
+            file.last_line = ln;
+            file.read_line(ln, raw.trim()).map_err(|p| (ln, p))?;
+        }
+        Ok(file)
+    }
+
+    /// Reads line `ln` (trimmed): a header, a cell, a sphere, or nothing.
+    fn read_line(&mut self, ln: usize, line: &str) -> Result<(), SpherePackProblem> {
         if line.is_empty() {
-            continue;
+            return Ok(());
         }
         if let Some(rest) = line.strip_prefix(PERIODIC) {
-            if let Some((first_line, _)) = header {
-                return Err(err(ln, SpherePackProblem::DuplicateHeader { first_line }));
+            if let Some((first_line, _)) = self.header {
+                return Err(SpherePackProblem::DuplicateHeader { first_line });
             }
-            let v = parse_numbers(rest, "cell size").map_err(|p| err(ln, p))?;
-            let sizes: [f64; 3] = v.try_into().map_err(|v: Vec<f64>| {
-                err(ln, SpherePackProblem::HeaderColumns { found: v.len() })
-            })?;
-            header = Some((ln, sizes));
-            continue;
+            let v = parse_numbers(rest, "cell size")?;
+            let sizes: [f64; 3] = v
+                .try_into()
+                .map_err(|v: Vec<f64>| SpherePackProblem::HeaderColumns { found: v.len() })?;
+            self.header = Some((ln, sizes));
+            return Ok(());
         }
         if let Some(rest) = line.strip_prefix(USER_DATA) {
             let rest = rest.trim_start();
             if let Some(entries) = rest.strip_prefix(CELL_TAG) {
-                if let Some((first_line, _)) = cell_line {
-                    return Err(err(ln, SpherePackProblem::DuplicateCell { first_line }));
+                if let Some((first_line, _)) = self.cell_line {
+                    return Err(SpherePackProblem::DuplicateCell { first_line });
                 }
-                let v = parse_numbers(entries, "cell matrix entry").map_err(|p| err(ln, p))?;
-                let h: [f64; 9] = v.try_into().map_err(|v: Vec<f64>| {
-                    err(ln, SpherePackProblem::CellColumns { found: v.len() })
-                })?;
-                cell_line = Some((ln, h));
+                let v = parse_numbers(entries, "cell matrix entry")?;
+                let h: [f64; 9] = v
+                    .try_into()
+                    .map_err(|v: Vec<f64>| SpherePackProblem::CellColumns { found: v.len() })?;
+                self.cell_line = Some((ln, h));
             }
-            continue;
+            return Ok(());
         }
         if line.starts_with('#') {
-            continue;
+            return Ok(());
         }
-        let tokens: Vec<&str> = line.split_whitespace().collect();
-        if tokens.len() != 4 && tokens.len() != 5 {
-            return Err(err(
-                ln,
-                SpherePackProblem::ColumnCount {
-                    found: tokens.len(),
-                },
-            ));
-        }
-        let num = |i: usize, what| parse_number(tokens[i], what).map_err(|p| err(ln, p));
-        let x = Vec3::new(
-            num(0, "x coordinate")?,
-            num(1, "y coordinate")?,
-            num(2, "z coordinate")?,
-        );
-        let r = num(3, "radius")?;
-        if r <= 0.0 {
-            return Err(err(ln, SpherePackProblem::NonPositiveRadius { value: r }));
-        }
-        if let Some(id) = tokens.get(4) {
-            if id.parse::<i64>().is_err() {
-                return Err(err(
-                    ln,
-                    SpherePackProblem::BadClumpId {
-                        token: (*id).to_string(),
-                    },
-                ));
-            }
-        }
-        positions.push(x);
-        radii.push(r);
-        lines.push(ln);
+        let (x, r) = parse_sphere(line)?;
+        self.positions.push(x);
+        self.radii.push(r);
+        self.lines.push(ln);
+        Ok(())
     }
+}
 
-    if positions.is_empty() {
-        return Err(err(last_line.max(1), SpherePackProblem::Empty));
+/// A sphere line: `x y z r`, optionally followed by an integer clump id.
+fn parse_sphere(line: &str) -> Result<(Vec3, f64), SpherePackProblem> {
+    let tokens: Vec<&str> = line.split_whitespace().collect();
+    if tokens.len() != 4 && tokens.len() != 5 {
+        return Err(SpherePackProblem::ColumnCount {
+            found: tokens.len(),
+        });
     }
-    let cell = match (header, cell_line) {
-        (None, None) => return Err(err(1, SpherePackProblem::MissingHeader)),
+    let num = |i: usize, what| parse_number(tokens[i], what);
+    let x = Vec3::new(
+        num(0, "x coordinate")?,
+        num(1, "y coordinate")?,
+        num(2, "z coordinate")?,
+    );
+    let r = num(3, "radius")?;
+    if r <= 0.0 {
+        return Err(SpherePackProblem::NonPositiveRadius { value: r });
+    }
+    if let Some(id) = tokens.get(4) {
+        if id.parse::<i64>().is_err() {
+            return Err(SpherePackProblem::BadClumpId {
+                token: (*id).to_string(),
+            });
+        }
+    }
+    Ok((x, r))
+}
+
+/// The cell of the file: the `pericell-cell` matrix where there is one
+/// (its diagonal must match a `##PERIODIC::` header), else the header's box.
+fn periodic_cell(
+    header: Option<(usize, [f64; 3])>,
+    cell_line: Option<(usize, [f64; 9])>,
+) -> Result<PeriodicCell, (usize, SpherePackProblem)> {
+    match (header, cell_line) {
+        (None, None) => Err((1, SpherePackProblem::MissingHeader)),
         (_, Some((cl, h))) => {
             let m = Mat3::from_fn(|i, j| h[3 * i + j]);
             if let Some((hl, sizes)) = header {
                 let diagonal = [m[(0, 0)], m[(1, 1)], m[(2, 2)]];
                 if sizes != diagonal {
-                    return Err(err(
-                        hl,
-                        SpherePackProblem::Inconsistent {
-                            periodic: sizes,
-                            diagonal,
-                            cell_line: cl,
-                        },
-                    ));
+                    let problem = SpherePackProblem::Inconsistent {
+                        periodic: sizes,
+                        diagonal,
+                        cell_line: cl,
+                    };
+                    return Err((hl, problem));
                 }
             }
-            PeriodicCell::new(m).map_err(|e| err(cl, invalid_cell(e)))?
+            PeriodicCell::new(m).map_err(|e| (cl, invalid_cell(e)))
         }
         (Some((hl, sizes)), None) => {
             if let Some(&value) = sizes.iter().find(|s| **s <= 0.0) {
-                return Err(err(hl, SpherePackProblem::NonPositiveCellSize { value }));
+                return Err((hl, SpherePackProblem::NonPositiveCellSize { value }));
             }
             PeriodicCell::orthorhombic(sizes[0], sizes[1], sizes[2])
-                .map_err(|e| err(hl, invalid_cell(e)))?
+                .map_err(|e| (hl, invalid_cell(e)))
         }
-    };
-    // Far outside the box, wrapping would keep only the rounding of the
-    // coordinate: a typo or a broken file, not a position.
-    for (x, ln) in positions.iter().zip(&lines) {
+    }
+}
+
+/// Refuses centres more than [`MAX_CELLS_AWAY`] cells outside the box: far
+/// outside, wrapping would keep only the rounding of the coordinate (a typo
+/// or a broken file, not a position).
+fn check_near_box(
+    cell: &PeriodicCell,
+    positions: &[Vec3],
+    lines: &[usize],
+) -> Result<(), (usize, SpherePackProblem)> {
+    for (x, ln) in positions.iter().zip(lines) {
         let s = cell.to_fractional(x);
         if let Some(cells) = s
             .iter()
             .map(|v| v.abs())
             .find(|v| v.is_nan() || *v > MAX_CELLS_AWAY)
         {
-            return Err(err(
-                *ln,
-                SpherePackProblem::FarOutside {
-                    cells,
-                    max: MAX_CELLS_AWAY,
-                },
-            ));
+            let problem = SpherePackProblem::FarOutside {
+                cells,
+                max: MAX_CELLS_AWAY,
+            };
+            return Err((*ln, problem));
         }
     }
-    let invalid = |e| IoError::InvalidPacking {
-        path: source.to_path_buf(),
-        source: e,
-    };
-    let packing = packing_keeping_inside(cell, positions, radii).map_err(invalid)?;
-    check_geometry(&packing, &lines).map_err(|(ln, p)| err(ln, p))?;
-    Ok(packing)
+    Ok(())
 }
 
 /// Refuses coincident spheres and absurd radius ratios, naming the lines.
