@@ -481,11 +481,45 @@ fn titled_area<DB: DrawingBackend>(
     }
 }
 
+/// The chart every plot draws in: `f64` data on both axes.
+type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+/// The range `(lo, hi)` of an axis.
+type AxisRange = (f64, f64);
+
+/// Draws `plot` into `area`: axes and grid, the series in palette order,
+/// and the legend when more than one series is named.
 fn draw_line_plot<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     plot: &LinePlot,
 ) -> Result<(), String> {
     let area = titled_area(area, &plot.title)?;
+    let (mut chart, xr, yr) = line_chart(&area, plot)?;
+    draw_mesh(&mut chart, &plot.x_label, &plot.y_label, xr, yr, true)?;
+    let named = plot.series.iter().filter(|s| !s.name.is_empty()).count();
+    for (k, s) in plot.series.iter().enumerate() {
+        let label = if named > 1 && !s.name.is_empty() {
+            Some(s.name.as_str())
+        } else {
+            None
+        };
+        draw_series(&mut chart, s, color(k), label)?;
+    }
+    if named > 1 {
+        let corner = match plot.legend {
+            LegendPosition::Auto => emptiest_corner(plot, xr, yr),
+            other => other,
+        };
+        draw_legend(&mut chart, corner)?;
+    }
+    Ok(())
+}
+
+/// The chart of a line plot and its ranges: those of the data or the fixed
+/// ones, widened to equal units per pixel where `equal_aspect` asks.
+fn line_chart<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    plot: &LinePlot,
+) -> Result<(Chart<'a, DB>, AxisRange, AxisRange), String> {
     let finite = |p: &&(f64, f64)| p.0.is_finite() && p.1.is_finite();
     let xs = plot
         .series
@@ -498,7 +532,7 @@ fn draw_line_plot<DB: DrawingBackend>(
     let mut xr = axis_range(plot.x_range, xs);
     let mut yr = axis_range(plot.y_range, ys);
 
-    let mut builder = ChartBuilder::on(&area);
+    let mut builder = ChartBuilder::on(area);
     builder
         .x_label_area_size(X_LABEL_AREA)
         .y_label_area_size(Y_LABEL_AREA);
@@ -511,14 +545,29 @@ fn draw_line_plot<DB: DrawingBackend>(
         let (pw, ph) = probe.plotting_area().dim_in_pixel();
         (xr, yr) = equalize(xr, yr, (pw.max(1) as f64, ph.max(1) as f64));
     }
-    let mut chart = builder
+    let chart = builder
         .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
         .map_err(err)?;
+    Ok((chart, xr, yr))
+}
+
+/// Axes, labels and the light grid (vertical grid lines only with
+/// `x_mesh`), with tick labels as short as the ranges `xr`, `yr` allow.
+fn draw_mesh<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    x_label: &str,
+    y_label: &str,
+    xr: (f64, f64),
+    yr: (f64, f64),
+    x_mesh: bool,
+) -> Result<(), String> {
     let (xspan, yspan) = (xr.1 - xr.0, yr.1 - yr.0);
-    chart
-        .configure_mesh()
-        .x_desc(plot.x_label.as_str())
-        .y_desc(plot.y_label.as_str())
+    let mut mesh = chart.configure_mesh();
+    if !x_mesh {
+        mesh.disable_x_mesh();
+    }
+    mesh.x_desc(x_label)
+        .y_desc(y_label)
         .x_label_formatter(&|v| tick_label(*v, xspan))
         .y_label_formatter(&|v| tick_label(*v, yspan))
         .label_style((FONT, 14))
@@ -526,82 +575,99 @@ fn draw_line_plot<DB: DrawingBackend>(
         .light_line_style(RGBColor(235, 235, 235))
         .bold_line_style(RGBColor(215, 215, 215))
         .draw()
-        .map_err(err)?;
+        .map_err(err)
+}
 
-    let named = plot.series.iter().filter(|s| !s.name.is_empty()).count();
-    for (k, s) in plot.series.iter().enumerate() {
-        let color = color(k);
-        let runs = finite_runs(&s.points);
-        let line = color.stroke_width(2);
-        let mark = color.filled();
-        let label = if named > 1 && !s.name.is_empty() {
-            Some(s.name.as_str())
-        } else {
-            None
-        };
-        match s.style {
-            SeriesStyle::Line | SeriesStyle::LineAndPoints => {
-                let with_points = s.style == SeriesStyle::LineAndPoints;
-                if with_points {
-                    chart
-                        .draw_series(runs.iter().flatten().map(|p| Circle::new(*p, 3, mark)))
-                        .map_err(err)?;
-                }
-                let ann = chart
-                    .draw_series(runs.iter().map(|r| PathElement::new(r.clone(), line)))
-                    .map_err(err)?;
-                match label {
-                    Some(name) if with_points => {
-                        ann.label(name).legend(move |(x, y)| {
-                            EmptyElement::at((x, y))
-                                + PathElement::new(vec![(-10, 0), (10, 0)], line)
-                                + Circle::new((0, 0), 3, mark)
-                        });
-                    }
-                    Some(name) => {
-                        ann.label(name).legend(move |(x, y)| {
-                            PathElement::new(vec![(x - 10, y), (x + 10, y)], line)
-                        });
-                    }
-                    None => {}
-                }
-            }
-            SeriesStyle::Points | SeriesStyle::OpenPoints => {
-                // Filled dots, or larger rings for values that are bounds.
-                let (size, style) = if s.style == SeriesStyle::Points {
-                    (3, mark)
-                } else {
-                    (5, color.stroke_width(2))
-                };
-                let ann = chart
-                    .draw_series(runs.iter().flatten().map(|p| Circle::new(*p, size, style)))
-                    .map_err(err)?;
-                if let Some(name) = label {
-                    ann.label(name)
-                        .legend(move |(x, y)| Circle::new((x, y), size, style));
-                }
-            }
-            SeriesStyle::Dashed => {
-                let ann = chart
-                    .draw_series(
-                        runs.iter()
-                            .map(|r| DashedPathElement::new(r.clone(), 8, 6, line)),
-                    )
-                    .map_err(err)?;
-                if let Some(name) = label {
-                    ann.label(name).legend(move |(x, y)| {
-                        DashedPathElement::new(vec![(x - 12, y), (x + 12, y)], 6, 4, line)
-                    });
-                }
-            }
-        }
+/// One series in `color`, in the legend under `label` if given; a
+/// non-finite point breaks its lines.
+fn draw_series<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    s: &Series,
+    color: RGBColor,
+    label: Option<&str>,
+) -> Result<(), String> {
+    let runs = finite_runs(&s.points);
+    match s.style {
+        SeriesStyle::Line => draw_solid(chart, &runs, color, false, label),
+        SeriesStyle::LineAndPoints => draw_solid(chart, &runs, color, true, label),
+        // Filled dots, or larger rings for values that are bounds.
+        SeriesStyle::Points => draw_markers(chart, &runs, 3, color.filled(), label),
+        SeriesStyle::OpenPoints => draw_markers(chart, &runs, 5, color.stroke_width(2), label),
+        SeriesStyle::Dashed => draw_dashed(chart, &runs, color, label),
     }
-    if named > 1 {
-        let corner = match plot.legend {
-            LegendPosition::Auto => emptiest_corner(plot, xr, yr),
-            other => other,
-        };
-        draw_legend(&mut chart, corner)?;
+}
+
+/// Solid lines through `runs`, with dots at the points if `with_points`.
+fn draw_solid<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    runs: &[Vec<(f64, f64)>],
+    color: RGBColor,
+    with_points: bool,
+    label: Option<&str>,
+) -> Result<(), String> {
+    let line = color.stroke_width(2);
+    let mark = color.filled();
+    if with_points {
+        chart
+            .draw_series(runs.iter().flatten().map(|p| Circle::new(*p, 3, mark)))
+            .map_err(err)?;
+    }
+    let ann = chart
+        .draw_series(runs.iter().map(|r| PathElement::new(r.clone(), line)))
+        .map_err(err)?;
+    match label {
+        Some(name) if with_points => {
+            ann.label(name).legend(move |(x, y)| {
+                EmptyElement::at((x, y))
+                    + PathElement::new(vec![(-10, 0), (10, 0)], line)
+                    + Circle::new((0, 0), 3, mark)
+            });
+        }
+        Some(name) => {
+            ann.label(name)
+                .legend(move |(x, y)| PathElement::new(vec![(x - 10, y), (x + 10, y)], line));
+        }
+        None => {}
+    }
+    Ok(())
+}
+
+/// Circles of radius `size` (pixels) in `style` at the points of `runs`.
+fn draw_markers<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    runs: &[Vec<(f64, f64)>],
+    size: i32,
+    style: ShapeStyle,
+    label: Option<&str>,
+) -> Result<(), String> {
+    let ann = chart
+        .draw_series(runs.iter().flatten().map(|p| Circle::new(*p, size, style)))
+        .map_err(err)?;
+    if let Some(name) = label {
+        ann.label(name)
+            .legend(move |(x, y)| Circle::new((x, y), size, style));
+    }
+    Ok(())
+}
+
+/// Dashed lines through `runs` (references, analytical estimates).
+fn draw_dashed<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    runs: &[Vec<(f64, f64)>],
+    color: RGBColor,
+    label: Option<&str>,
+) -> Result<(), String> {
+    let line = color.stroke_width(2);
+    let ann = chart
+        .draw_series(
+            runs.iter()
+                .map(|r| DashedPathElement::new(r.clone(), 8, 6, line)),
+        )
+        .map_err(err)?;
+    if let Some(name) = label {
+        ann.label(name).legend(move |(x, y)| {
+            DashedPathElement::new(vec![(x - 12, y), (x + 12, y)], 6, 4, line)
+        });
     }
     Ok(())
 }
@@ -637,20 +703,7 @@ fn draw_histogram<DB: DrawingBackend>(
         .y_label_area_size(Y_LABEL_AREA)
         .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
         .map_err(err)?;
-    let (xspan, yspan) = (xr.1 - xr.0, yr.1 - yr.0);
-    chart
-        .configure_mesh()
-        .disable_x_mesh()
-        .x_desc(h.x_label.as_str())
-        .y_desc(h.y_label.as_str())
-        .x_label_formatter(&|v| tick_label(*v, xspan))
-        .y_label_formatter(&|v| tick_label(*v, yspan))
-        .label_style((FONT, 14))
-        .axis_desc_style((FONT, 17))
-        .light_line_style(RGBColor(235, 235, 235))
-        .bold_line_style(RGBColor(215, 215, 215))
-        .draw()
-        .map_err(err)?;
+    draw_mesh(&mut chart, &h.x_label, &h.y_label, xr, yr, false)?;
     // Opaque light blue (palette blue at 55 % on white) so grid lines stay behind.
     let fill = RGBColor(132, 180, 214).filled();
     let edge = color(0).stroke_width(1);
@@ -689,7 +742,7 @@ fn draw_histogram<DB: DrawingBackend>(
 }
 
 fn draw_legend<'a, DB: DrawingBackend + 'a>(
-    chart: &mut ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    chart: &mut Chart<'a, DB>,
     position: LegendPosition,
 ) -> Result<(), String> {
     let pos = match position {
