@@ -10,12 +10,13 @@
 //! `float_roundtrip` feature; binary formats do so anyway).
 
 use super::{
+    bond::{BondData, BondOut},
     cell_motion::CellMotion,
     energy::Energies,
     engine::{Engine, Pending},
     order::Numbering,
     params::DemParams,
-    state::{join_bonds, split_bonds, Adjacency, BondData, BondOut, Particles, Scratch},
+    state::{join_bonds, split_bonds, Adjacency, Particles, Scratch},
 };
 use crate::{law::BondLaw, CoreError};
 use serde::{de::DeserializeOwned, Deserialize, Serialize};

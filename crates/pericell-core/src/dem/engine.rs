@@ -2,6 +2,7 @@
 //! loading helpers (prescribed strain, relaxation, rigid rotation).
 
 use super::{
+    bond::{BondData, BondGeom, BondHist, BondOut},
     cell_motion::{check_symmetric, CellMotion},
     energy::Energies,
     integrate::{particle_chunk, Gather, ParticleChunk, ParticlePartial},
@@ -11,8 +12,8 @@ use super::{
     params::{DemParams, TimestepRule},
     simd::SimdLevel,
     state::{
-        bonds_from_network, groups_for, join_bonds, Adjacency, BondData, BondGeom, BondHist,
-        BondOut, HistLanes, LaneGroup, Particles, Scratch,
+        bonds_from_network, groups_for, join_bonds, Adjacency, HistLanes, LaneGroup, Particles,
+        Scratch,
     },
     sweep::SweepPlan,
     timestep::{critical_time_step_of, p_wave_time_step},

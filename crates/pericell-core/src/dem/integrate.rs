@@ -14,10 +14,7 @@
 //! `−dt F_d·(v_{n−½} + v_{n+½})/2`.
 
 use super::simd::simd_levels;
-use super::{
-    params::DampingSign,
-    state::{Adjacency, BondOut},
-};
+use super::{bond::BondOut, params::DampingSign, state::Adjacency};
 use crate::{Mat3, Vec3};
 
 /// Sums of one chunk of particles.

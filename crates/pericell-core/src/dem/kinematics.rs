@@ -19,12 +19,13 @@
 //! The bonds' history is stored in groups of [`LANES`] (`HistLanes`), so
 //! it is read and written as whole rows of lanes.
 
-use super::simd::simd_levels;
 #[cfg(test)]
-use super::state::BondData;
+use super::bond::BondData;
+use super::simd::simd_levels;
 use super::{
+    bond::{BondGeom, BondOut},
     lanes::{F, LANES, M3, V},
-    state::{BondGeom, BondOut, HistLanes, LaneGroup},
+    state::{HistLanes, LaneGroup},
 };
 use crate::{law::BondLaw, Mat3, Vec3};
 
@@ -478,7 +479,10 @@ mod tests {
     use super::*;
     use crate::dem::simd::SimdLevel;
     use crate::{
-        dem::state::{join_bonds, split_bonds, BondData},
+        dem::{
+            bond::BondData,
+            state::{join_bonds, split_bonds},
+        },
         law::DamageState,
         rng::{RandomStream, Stream},
     };

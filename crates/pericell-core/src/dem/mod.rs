@@ -20,6 +20,7 @@
 //! gathers use a fixed bond order, so results are bitwise identical for
 //! any thread count.
 
+mod bond;
 pub mod cell_motion;
 pub mod checkpoint;
 pub mod elastic;

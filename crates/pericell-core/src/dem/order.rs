@@ -20,7 +20,7 @@
 //! public accessors translate back to the packing's and the network's
 //! numbering.
 
-use super::state::{BondData, BondOut};
+use super::bond::{BondData, BondOut};
 use crate::{Bond, PeriodicCell, Vec3};
 
 /// Internal ↔ packing numbering of particles, and internal → network

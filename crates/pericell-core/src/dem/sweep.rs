@@ -13,7 +13,7 @@
 //! bond written by one pass and read back by the other, out of cache at
 //! N ≥ 10⁴).
 
-use super::{state::BondGeom, CHUNK};
+use super::{bond::BondGeom, CHUNK};
 
 /// For particle chunk `q`, the number of bonds (a prefix) that must be done
 /// before it moves.

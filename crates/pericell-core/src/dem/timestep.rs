@@ -18,7 +18,7 @@
 //! and `dt = safety · 2 / max √(ω²)`. Since every term scales as `1/ρ`,
 //! `dt ∝ √ρ`.
 
-use super::state::{BondData, Particles};
+use super::{bond::BondData, state::Particles};
 
 /// The critical step `2/ω_max` (without safety factor) for moduli
 /// `(E_b, G_b)`. Infinite when there are no bonds.

@@ -10,9 +10,10 @@
 //! counted.
 
 use super::{
+    bond::{BondGeom, BondOut},
     engine::Engine,
     lanes::LANES,
-    state::{BondGeom, BondOut, HistLanes},
+    state::HistLanes,
 };
 use crate::{kinematics::BondKinematics, law::BondLaw, Vec3};
 use std::mem::size_of;

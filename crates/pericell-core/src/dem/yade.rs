@@ -16,8 +16,9 @@
 //! still an order of magnitude faster than it.
 
 use super::{
+    bond::{BondGeom, BondHist, BondOut},
     kinematics::BondPartial,
-    state::{bond_of, set_bond, BondGeom, BondHist, BondOut, HistLanes},
+    state::{bond_of, set_bond, HistLanes},
 };
 use crate::{kinematics::BondKinematics, law::BondLaw, Mat3, Vec3};
 
