@@ -13,7 +13,7 @@
 //! tolerance (or its Krylov space is invariant: the correction is then
 //! exact); the iteration ends when every column's true residual is below
 //! it. All reductions are the fixed-order per-column dot products of
-//! [`crate::iterative`], so the result does not depend on the thread count.
+//! [`crate::nodes`], so the result does not depend on the thread count.
 //!
 //! The preconditioner `M` is the energy-consistent companion `Bᵀ M B` of the
 //! YADE system (factorized by Cholesky, or its two-level approximation):
@@ -23,7 +23,7 @@
 //! needed.
 
 use crate::{
-    iterative::{dots, Node, NRHS},
+    nodes::{dots, Node, NRHS},
     StaticError,
 };
 use rayon::prelude::*;

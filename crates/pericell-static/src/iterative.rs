@@ -29,6 +29,7 @@ use crate::{
     assembly::{Assembled, Layout},
     direct::{DirectFactor, DirectSymbolic},
     gmres::{gmres, GmresSettings},
+    nodes::{dots, Node, CHUNK_NODES, NRHS},
     StaticError,
 };
 use faer::{linalg::solvers::Solve, Mat, MatMut, Par, Side};
@@ -36,18 +37,11 @@ use nalgebra::SMatrix;
 use pericell_core::{Mat3, Vec3};
 use rayon::prelude::*;
 
-/// Right-hand sides iterated together.
-pub(crate) const NRHS: usize = 6;
 /// Target number of particles per coarse aggregate.
 pub const AGGREGATE_SIZE: usize = 64;
 /// Upper bound on the number of aggregates (the coarse matrix is dense,
 /// `6 n_agg` square).
 const MAX_AGGREGATES: usize = 600;
-/// Nodes per parallel chunk (fixed, for determinism).
-const CHUNK_NODES: usize = 256;
-
-/// `B` DOFs × `NRHS` columns of one node.
-pub(crate) type Node<const B: usize> = [[f64; NRHS]; B];
 
 /// The block-row pattern of `K_uu` and the coarse aggregates (geometry only;
 /// no bond moduli).
@@ -610,30 +604,4 @@ fn block_mul_add<const B: usize>(acc: &mut Node<B>, a: &[[f64; B]; B], x: &Node<
             }
         }
     }
-}
-
-/// Per-column dot products, summed over fixed chunks in order.
-pub(crate) fn dots<const B: usize>(a: &[Node<B>], b: &[Node<B>]) -> [f64; NRHS] {
-    let parts: Vec<[f64; NRHS]> = a
-        .par_chunks(CHUNK_NODES * 8)
-        .zip(b.par_chunks(CHUNK_NODES * 8))
-        .map(|(ac, bc)| {
-            let mut s = [0.0; NRHS];
-            for (ai, bi) in ac.iter().zip(bc) {
-                for d in 0..B {
-                    for k in 0..NRHS {
-                        s[k] += ai[d][k] * bi[d][k];
-                    }
-                }
-            }
-            s
-        })
-        .collect();
-    let mut s = [0.0; NRHS];
-    for part in parts {
-        for k in 0..NRHS {
-            s[k] += part[k];
-        }
-    }
-    s
 }

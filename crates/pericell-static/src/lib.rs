@@ -31,6 +31,7 @@ pub mod inverse;
 mod iterative;
 pub mod kinematics;
 pub mod mechanisms;
+mod nodes;
 pub mod solver;
 
 pub use analytical::{

@@ -77,9 +77,10 @@ use crate::{
     constants::{from_matrix, invert, ElasticSummary, Voigt6},
     direct::{DirectSymbolic, Prediction},
     gmres::GmresSettings,
-    iterative::{BlockRows, NRHS},
+    iterative::BlockRows,
     kinematics::BondGeometry,
     mechanisms::{find_mechanisms, Dofs},
+    nodes::NRHS,
     StaticError,
 };
 use faer::{MatMut, Par};
