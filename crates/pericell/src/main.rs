@@ -179,16 +179,29 @@ fn usage_line(clap_message: &str) -> String {
         .join(" ")
 }
 
+/// `PERICELL_LOG`: a level (`info`) or `target=level` directives
+/// separated by commas (`pericell_studies=debug,warn`); default `warn`.
+fn log_filter() -> tracing_subscriber::filter::Targets {
+    let warn = || tracing_subscriber::filter::Targets::new().with_default(tracing::Level::WARN);
+    match std::env::var("PERICELL_LOG") {
+        Ok(v) => v.parse().unwrap_or_else(|e| {
+            eprintln!("warning: PERICELL_LOG = `{v}`: {e}; logging warnings only");
+            warn()
+        }),
+        Err(_) => warn(),
+    }
+}
+
 fn main() {
     default_sigpipe();
+    use tracing_subscriber::layer::SubscriberExt;
+    use tracing_subscriber::util::SubscriberInitExt;
     tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_env("PERICELL_LOG")
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
-        )
         .with_writer(std::io::stderr)
         .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .event_format(Plain)
+        .finish()
+        .with(log_filter())
         .init();
     on_interrupt();
     let json = std::env::args().any(|a| a == "--json");

@@ -75,35 +75,6 @@ impl Default for SweepOptions {
 }
 
 impl SweepOptions {
-    /// The executor `settings` name: [`Local`] (`parallel_members` as
-    /// there) or [`Slurm`].
-    pub fn from_config(
-        settings: &ExecutorConfig,
-        parallel_members: Option<bool>,
-    ) -> Result<Self, RunError> {
-        Self::with_local(
-            Some(settings),
-            Local {
-                parallel_members,
-                threads: None,
-            },
-        )
-    }
-
-    /// The one place an executor is chosen: the kind `settings` name
-    /// (none: local), with `local` as the local executor's settings. Every
-    /// command (CLI and Python) comes here, so a new kind is one arm.
-    pub fn with_local(settings: Option<&ExecutorConfig>, local: Local) -> Result<Self, RunError> {
-        let executor: Arc<dyn Executor> = match settings {
-            None => Arc::new(local),
-            Some(s) => match s.kind {
-                ExecutorKind::Local => Arc::new(local),
-                ExecutorKind::Slurm => Arc::new(Slurm::new(s.clone())?),
-            },
-        };
-        Ok(Self { executor })
-    }
-
     /// In this process; `parallel_members` as in [`Local`].
     pub fn local(parallel_members: Option<bool>) -> Self {
         Self {

@@ -3,11 +3,13 @@
 //! a targets file) but belongs to the sweeps: a single run skips it, and
 //! changing it does not change a result.
 
-use crate::error::{shorten, ConfigError};
+use super::{Executor, Local, Slurm, SweepOptions};
+use crate::error::{shorten, ConfigError, RunError};
 use crate::experiment::overrides::{parse_with, read_source, Override};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
+use std::sync::Arc;
 
 /// Where a sweep's members run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, JsonSchema)]
@@ -169,6 +171,37 @@ fn is_word(v: &str) -> bool {
     !v.is_empty()
         && v.chars()
             .all(|c| c.is_ascii_alphanumeric() || "-_.,:=+@%/".contains(c))
+}
+
+impl SweepOptions {
+    /// The executor `settings` name: [`Local`] (`parallel_members` as
+    /// there) or [`Slurm`].
+    pub fn from_config(
+        settings: &ExecutorConfig,
+        parallel_members: Option<bool>,
+    ) -> Result<Self, RunError> {
+        Self::with_local(
+            Some(settings),
+            Local {
+                parallel_members,
+                threads: None,
+            },
+        )
+    }
+
+    /// The one place an executor is chosen: the kind `settings` name
+    /// (none: local), with `local` as the local executor's settings. Every
+    /// command (CLI and Python) comes here, so a new kind is one arm.
+    pub fn with_local(settings: Option<&ExecutorConfig>, local: Local) -> Result<Self, RunError> {
+        let executor: Arc<dyn Executor> = match settings {
+            None => Arc::new(local),
+            Some(s) => match s.kind {
+                ExecutorKind::Local => Arc::new(local),
+                ExecutorKind::Slurm => Arc::new(Slurm::new(s.clone())?),
+            },
+        };
+        Ok(Self { executor })
+    }
 }
 
 /// The `[executor]` table of a config file; every other key is the run
