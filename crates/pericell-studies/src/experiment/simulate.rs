@@ -301,16 +301,7 @@ fn simulate<L: BondLaw>(
     let (mut t, mut strain, mut stress) = (0.0, [0.0; 6], [0.0; 6]);
     let mut stats = RunStats::default();
     let mut peak_step = 0u64;
-    // The rate control's limits: the config's, else the law's defaults.
-    let defaults = cfg.model.law.engine_defaults();
-    let mut rate = RateControl::new(
-        &cfg.control,
-        cfg.control.kinetic_limit.unwrap_or(defaults.kinetic_limit),
-        cfg.control
-            .dissipation_limit
-            .unwrap_or(defaults.dissipation_limit),
-        l.steps_per_unit_strain,
-    );
+    let mut rate = rate_control(cfg);
     let (mut energies, mut past_peak) = ((0.0, 0.0), false);
     let (rep, stop) = loop {
         let factor = if past_peak {
@@ -332,46 +323,32 @@ fn simulate<L: BondLaw>(
         strain = strain_to_voigt(&rep.strain_after);
         stress = rep.stress_voigt;
         let (a, b) = ctrl.components(&strain, &stress);
-        let (drive_strain, drive_stress) = (a[drive] / slope, b[drive] * slope);
-        let lateral = (0..6)
-            .filter(|&k| !ctrl.target(k, t).1)
-            .map(|k| (b[k] - ctrl.target(k, t).0).abs())
-            .fold(0.0, f64::max);
-        let (raised, post_peak) = stats.update(drive_strain, drive_stress, lateral);
+        let drive_ss = (a[drive] / slope, b[drive] * slope);
+        let (raised, post_peak) = stats.update(drive_ss.0, drive_ss.1, lateral_error(&ctrl, &b, t));
         if raised {
             rate.at_peak(energies.1, energies.0, t / dt_progress);
         }
         past_peak = post_peak;
         stats.energies(&rep.energies, raised, post_peak);
-        if observers.iter().any(|o| o.every_step()) {
-            let row = row_of(&rep, t, &strain, (drive_strain, drive_stress));
-            for o in observers.iter_mut().filter(|o| o.every_step()) {
-                o.step(&row);
-            }
-        }
+        let row = || row_of(&rep, t, &strain, drive_ss);
+        step_observers(observers, &row);
         if raised && rep.step >= peak_step + every {
             let view = EngineView {
                 engine: &engine,
                 radii: &radii,
             };
-            for o in observers.iter_mut() {
-                o.peak(&view)?;
-            }
+            peak_observers(observers, &view)?;
             peak_step = rep.step;
         }
-        let softened = post_peak && settled && drive_stress <= l.stop_fraction * stats.peak;
+        let softened = post_peak && settled && drive_ss.1 <= l.stop_fraction * stats.peak;
         let reason = stop_reason(l, t, softened, rep.step);
         if rep.step % every == 0 || reason.is_some() {
-            let row = row_of(&rep, t, &strain, (drive_strain, drive_stress));
-            for o in observers.iter_mut() {
-                o.row(&row)?;
-            }
-            stats.curve.push((drive_strain, drive_stress));
+            record_row(observers, &row(), &mut stats)?;
             progress(&RunProgress {
                 step: rep.step,
                 fraction: t / l.final_strain,
-                strain: drive_strain,
-                stress: drive_stress,
+                strain: drive_ss.0,
+                stress: drive_ss.1,
                 peak: stats.peak,
             });
         }
@@ -393,15 +370,84 @@ fn simulate<L: BondLaw>(
         bonds,
         unbonded,
     };
-    let mut summary = summary_of(cfg, &stats, &end);
-    summary.config_digest = Some(run_digest(cfg, packing));
     let view = EngineView {
         engine: &engine,
         radii: &radii,
     };
-    finish_observers(observers, &view, &mut summary)?;
+    close_run(cfg, packing, (&stats, &end), &view, observers, t0)
+}
+
+/// The summary of a finished run, with what its observers add.
+fn close_run<L: BondLaw>(
+    cfg: &RunConfig,
+    packing: &Packing,
+    (stats, end): (&RunStats, &End),
+    view: &EngineView<'_, L>,
+    observers: &mut [Box<dyn Observer>],
+    t0: Instant,
+) -> Result<RunSummary, RunError> {
+    let mut summary = summary_of(cfg, stats, end);
+    summary.config_digest = Some(run_digest(cfg, packing));
+    finish_observers(observers, view, &mut summary)?;
     summary.seconds = t0.elapsed().as_secs_f64();
     Ok(summary)
+}
+
+/// The drive's rate control: the config's limits, else the law's defaults.
+fn rate_control(cfg: &RunConfig) -> RateControl {
+    let defaults = cfg.model.law.engine_defaults();
+    RateControl::new(
+        &cfg.control,
+        cfg.control.kinetic_limit.unwrap_or(defaults.kinetic_limit),
+        cfg.control
+            .dissipation_limit
+            .unwrap_or(defaults.dissipation_limit),
+        cfg.loading.steps_per_unit_strain,
+    )
+}
+
+/// The largest error of the stress-controlled components against their
+/// targets at `t` (the lateral stress error).
+fn lateral_error(ctrl: &MixedControl, stress: &nalgebra::Vector6<f64>, t: f64) -> f64 {
+    (0..6)
+        .filter(|&k| !ctrl.target(k, t).1)
+        .map(|k| (stress[k] - ctrl.target(k, t).0).abs())
+        .fold(0.0, f64::max)
+}
+
+/// Every step to the observers that want every step (the row made only
+/// if one does).
+fn step_observers(observers: &mut [Box<dyn Observer>], row: &dyn Fn() -> SeriesRow) {
+    if observers.iter().any(|o| o.every_step()) {
+        let row = row();
+        for o in observers.iter_mut().filter(|o| o.every_step()) {
+            o.step(&row);
+        }
+    }
+}
+
+/// A new peak to every observer.
+fn peak_observers<L: BondLaw>(
+    observers: &mut [Box<dyn Observer>],
+    view: &EngineView<'_, L>,
+) -> Result<(), RunError> {
+    for o in observers.iter_mut() {
+        o.peak(view)?;
+    }
+    Ok(())
+}
+
+/// A recorded row: to every observer, and to the run's drive curve.
+fn record_row(
+    observers: &mut [Box<dyn Observer>],
+    row: &SeriesRow,
+    stats: &mut RunStats,
+) -> Result<(), RunError> {
+    for o in observers.iter_mut() {
+        o.row(row)?;
+    }
+    stats.curve.push((row.drive_strain, row.drive_stress));
+    Ok(())
 }
 
 /// Why a run stops after this step, if it does: the drive's pseudo-time `t`
