@@ -9,7 +9,7 @@
 use super::evaluate::Calibrator;
 use super::optimize::{broyden, SearchEnd, SearchResult};
 use super::stages::{scaled_eval, Cell};
-use super::summary::Limit;
+use super::Limit;
 use super::{CellKind, Quantity, Responses};
 use crate::error::RunError;
 use crate::model::LawConfig;

@@ -4,9 +4,10 @@
 //! appended to `DIR/evaluations.jsonl`; on `--resume` the log replays it.
 
 use super::lab::{opening_curve, opening_energy, Abscissa, CurveTarget, CurveTest, TriaxialPoint};
-use super::summary::{Limit, StageSummary};
 use super::targets::Target;
-use super::{CellKind, CellResult, EvaluationRecord, Quantity, Responses, TargetsFile};
+use super::{
+    CellKind, CellResult, EvaluationRecord, Limit, Quantity, Responses, StageSummary, TargetsFile,
+};
 use crate::error::{create_dir, invalid, io_err, RunError};
 use crate::experiment::config::{ComponentKind, CustomComponent, CustomPath};
 use crate::experiment::{

@@ -82,6 +82,7 @@ use crate::experiment::RunSummary;
 use crate::model::LawConfig;
 use crate::studies::envelope::EnvelopeReport;
 use evaluate::Calibrator;
+use optimize::SearchEnd;
 use pericell_io::write_json;
 use serde::{Deserialize, Serialize};
 use stages::{elastic_stage, start_parameters, static_constants};
@@ -91,8 +92,7 @@ use summary::{summarize, Final};
 
 pub use crate::model::MicroParameters;
 pub use summary::{
-    achieved_rows, Achieved, CalibrationStatus, CalibrationSummary, Limit, Orientations,
-    StageSummary, TargetValue,
+    achieved_rows, Achieved, CalibrationStatus, CalibrationSummary, Orientations, TargetValue,
 };
 pub use targets::TargetsFile;
 
@@ -197,6 +197,30 @@ pub struct Responses {
     /// Per curve target: the normalised RMS misfit.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub curves: Vec<Option<f64>>,
+}
+
+/// A target that cannot be reached.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Limit {
+    /// Quantity key (as in `targets`).
+    pub quantity: String,
+    /// The target.
+    pub target: f64,
+    /// The closest value reached (or a bound of it).
+    pub closest: f64,
+    /// Why, and what would change it.
+    pub reason: String,
+}
+
+/// A stage's outcome.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StageSummary {
+    /// Name.
+    pub name: String,
+    /// Evaluations it made.
+    pub evaluations: usize,
+    /// How it ended (`None` for stages without a search).
+    pub end: Option<SearchEnd>,
 }
 
 /// One line of `evaluations.jsonl`.

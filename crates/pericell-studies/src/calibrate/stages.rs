@@ -5,8 +5,11 @@
 
 use super::evaluate::Calibrator;
 use super::optimize::{broyden, nelder_mead, Evaluation, SearchEnd, SearchResult};
-use super::summary::{Limit, Orientations, StageSummary};
-use super::{scaled, CellKind, CellResult, MicroParameters, Quantity, Responses, TargetsFile};
+use super::summary::Orientations;
+use super::{
+    scaled, CellKind, CellResult, Limit, MicroParameters, Quantity, Responses, StageSummary,
+    TargetsFile,
+};
 use crate::error::{invalid, RunError};
 use crate::model::LawConfig;
 use crate::studies::envelope::{

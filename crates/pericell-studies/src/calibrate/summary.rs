@@ -3,26 +3,13 @@
 //! stages.
 
 use super::evaluate::Calibrator;
-use super::optimize::SearchEnd;
 use super::{CellKind, CellResult, MicroParameters, Quantity, CALIBRATION_VERSION};
+pub use super::{Limit, StageSummary};
 use crate::model::{LawConfig, ModelConfig};
 use crate::stats::mean_std;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
-
-/// A target that cannot be reached.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Limit {
-    /// Quantity key (as in `targets`).
-    pub quantity: String,
-    /// The target.
-    pub target: f64,
-    /// The closest value reached (or a bound of it).
-    pub closest: f64,
-    /// Why, and what would change it.
-    pub reason: String,
-}
 
 /// A target and what was achieved, for the summary.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -82,17 +69,6 @@ pub struct Orientations {
     pub recheck_compression: Option<f64>,
     /// Peak stress per angle with the final parameters (tension, compression).
     pub recheck_peaks: Vec<(f64, Option<f64>, Option<f64>)>,
-}
-
-/// A stage's outcome.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct StageSummary {
-    /// Name.
-    pub name: String,
-    /// Evaluations it made.
-    pub evaluations: usize,
-    /// How it ended (`None` for stages without a search).
-    pub end: Option<SearchEnd>,
 }
 
 /// How a calibration ended.

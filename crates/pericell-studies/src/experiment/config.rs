@@ -538,19 +538,6 @@ impl Checker<'_> {
     }
 }
 
-/// A TOML error on one line, long tokens cut.
-pub(crate) fn parse_error(path: &Path, e: &toml::de::Error) -> ConfigError {
-    let one_line = e.to_string().replace('\n', " ");
-    let words: Vec<String> = one_line
-        .split_whitespace()
-        .map(|w| shorten(w, 60))
-        .collect();
-    ConfigError::Parse {
-        path: path.to_path_buf(),
-        message: shorten(&words.join(" "), 400),
-    }
-}
-
 /// Checks a `[model]` table: the interaction ratio, the law (by the law
 /// itself) and the density (by the engine); the error names the key.
 pub fn check_model(path: &Path, m: &ModelConfig) -> Result<(), ConfigError> {

@@ -4,7 +4,7 @@
 //! file. Errors of the file name its lines; errors of an override name its
 //! key.
 
-use super::config::{parse_error, ConfigError};
+use crate::error::{shorten, ConfigError};
 use serde::de::DeserializeOwned;
 use std::path::{Path, PathBuf};
 
@@ -210,6 +210,19 @@ pub fn parse_with<T: DeserializeOwned>(
         .try_into::<T>()
         .map_err(|e| bad(e.to_string().replace('\n', " ")))?;
     Ok((v, table))
+}
+
+/// A TOML error on one line, long tokens cut.
+pub(crate) fn parse_error(path: &Path, e: &toml::de::Error) -> ConfigError {
+    let one_line = e.to_string().replace('\n', " ");
+    let words: Vec<String> = one_line
+        .split_whitespace()
+        .map(|w| shorten(w, 60))
+        .collect();
+    ConfigError::Parse {
+        path: path.to_path_buf(),
+        message: shorten(&words.join(" "), 400),
+    }
 }
 
 #[cfg(test)]
