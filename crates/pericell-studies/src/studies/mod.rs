@@ -6,21 +6,57 @@
 //!
 //! **Adding a study**: write `studies/<name>.rs` with a type implementing
 //! [`Study`] and its clap arguments implementing `StudyArgs` (feature
-//! `cli`), then add its `pub mod` line below and its line to the list in
-//! `studies/cli.rs`; `pericell study <name>` then exists.
+//! `cli`), then add its line to the [`studies!`] list below; `pericell
+//! study <name>` then exists.
 
+/// `pericell batch` (a command of its own, not a `study` subcommand).
 pub mod batch;
-pub mod elastic;
-pub mod envelope;
-pub mod orientation;
-pub mod packing;
-pub mod rate;
-pub mod size;
 
 #[cfg(feature = "cli")]
 mod cli;
 #[cfg(feature = "cli")]
-pub use cli::{AtArgs, CommonArgs, StudyArgs, StudyCommand, StudyVisitor};
+pub use cli::{AtArgs, CommonArgs, StudyArgs, StudyVisitor};
+
+/// Declares each study's module and, with the `cli` feature, its `pericell
+/// study` subcommand (the doc line is its help): a new study is its file
+/// and one line here.
+macro_rules! studies {
+    ($($(#[doc = $doc:literal])* $module:ident::$args:ident => $variant:ident,)+) => {
+        $(pub mod $module;)+
+
+        /// The `pericell study` subcommands, one per study.
+        #[cfg(feature = "cli")]
+        #[derive(Debug, clap::Subcommand)]
+        pub enum StudyCommand {
+            $($(#[doc = $doc])* $variant($module::$args),)+
+        }
+
+        #[cfg(feature = "cli")]
+        impl StudyCommand {
+            /// Runs `v` with the chosen study's arguments.
+            pub fn dispatch<V: StudyVisitor>(self, v: V) -> V::Output {
+                match self {
+                    $(Self::$variant(a) => v.visit(a),)+
+                }
+            }
+        }
+    };
+}
+
+studies! {
+    /// Rotate the cell over a range of angles and find the most brittle orientation.
+    orientation::OrientationArgs => Orientation,
+    /// Tension (or the config's path) for several cell and particle sizes (paper Fig. 9a).
+    size::SizeArgs => Size,
+    /// Plane-stress failure envelope from proportional (σxx, σyy) paths (paper Fig. 10).
+    envelope::EnvelopeArgs => Envelope,
+    /// The config's path at several loading rates: the quasi-static limit (paper Fig. 8).
+    rate::RateArgs => Rate,
+    /// E/E_b and ν against G_b/E_b by all methods, and isotropy (paper Figs. 6–7).
+    elastic::ElasticArgs => Elastic,
+    /// Packing fraction against N over seeds and bond directions (paper Fig. 1).
+    packing::PackingArgs => Packing,
+}
 
 use crate::error::RunError;
 use crate::experiment::OutputLevel;
