@@ -397,6 +397,6 @@ def calibrate(
 ) -> Dict[str, Any]:
     """Calibrates the six bond parameters to macroscopic targets (a targets
     dict, path or TOML text, as ``pericell calibrate``) into ``out``;
-    returns the content of ``calibration.json`` (``parameters``,
+    returns the content of ``calibration.json`` (``parameters``, ``model``,
     ``achieved``, ``status``, …). ``resume`` continues an interrupted
     calibration from its log."""
