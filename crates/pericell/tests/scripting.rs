@@ -225,3 +225,46 @@ fn batch_runs_plain_and_grainlearning_tables_and_resumes() {
     let param = std::fs::read_to_string(d.join("gl/pericell_Iter0_Sample1_param.txt")).unwrap();
     assert_eq!(param, "# eps0 epsf\n1.2000000000e-04 9.0000000000e-04\n");
 }
+
+/// Runs `pericell ARGS` with `text` on standard input.
+fn with_stdin(args: &[&str], out: &Path, text: &str) -> Output {
+    let mut child = pericell()
+        .args(args)
+        .arg("--out")
+        .arg(out)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(text.as_bytes())
+        .unwrap();
+    child.wait_with_output().unwrap()
+}
+
+#[test]
+fn a_study_reads_its_config_and_executor_from_standard_input() {
+    // A study reads the text twice (run config, then `[executor]`); a pipe
+    // gives it once.
+    let d = tmp("study-stdin");
+    let base = std::fs::read_to_string(config(&d))
+        .unwrap()
+        .replace("final_strain = 3e-4", "final_strain = 5e-5");
+    let args = ["study", "rate", "-", "--rates", "1e6", "--json"];
+    let text = format!("{base}[executor]\nkind = \"local\"\n");
+    let report = json(&with_stdin(&args, &d.join("a"), &text));
+    assert_eq!(report["results"][0]["member"], "rate-1e6", "{report}");
+    // The section is read from the piped text, and checked.
+    let bad = with_stdin(
+        &args,
+        &d.join("b"),
+        &format!("{base}[executor]\nmax_running = 0\n"),
+    );
+    assert_eq!(bad.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(err.contains("executor.max_running"), "{err}");
+}

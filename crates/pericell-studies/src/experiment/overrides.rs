@@ -99,15 +99,24 @@ fn finite(v: &toml::Value) -> bool {
 }
 
 /// The text of a config file, or of standard input for `-`, and the
-/// folder its relative paths refer to.
+/// folder its relative paths refer to. Standard input is read once per
+/// process and kept: a study reads its config twice (the run config, then
+/// the sweeps' `[executor]`), and a pipe cannot be read again.
 pub fn read_source(path: &Path) -> Result<(String, PathBuf), ConfigError> {
+    static STDIN: std::sync::OnceLock<String> = std::sync::OnceLock::new();
     let read_err = |error| ConfigError::Read {
         path: path.to_path_buf(),
         error: Box::new(error),
     };
     let kind = pericell_io::InputKind::Config;
     if path == Path::new("-") {
-        let text = pericell_io::read_stdin_text(kind).map_err(read_err)?;
+        let text = match STDIN.get() {
+            Some(t) => t.clone(),
+            None => {
+                let t = pericell_io::read_stdin_text(kind).map_err(read_err)?;
+                STDIN.get_or_init(|| t).clone()
+            }
+        };
         return Ok((text, PathBuf::from(".")));
     }
     let text = pericell_io::read_input_text(path, kind).map_err(read_err)?;
