@@ -35,7 +35,8 @@ pub(super) struct Calibrator<'a> {
     memo: HashMap<String, CellResult>,
     /// Every evaluation of this invocation, replayed or new, in order.
     pub history: Vec<EvaluationRecord>,
-    /// The law of each evaluation of `history`.
+    /// The law of each evaluation of `history` (its calibration variables
+    /// are this law's).
     pub laws: Vec<LawConfig>,
     index: usize,
     interrupt_after: Option<usize>,
@@ -517,9 +518,7 @@ impl<'a> Calibrator<'a> {
         let index = self.index;
         self.index += 1;
         let keys: Vec<String> = cells.iter().map(|c| Self::key(p, c.0, c.1, c.2)).collect();
-        if let Some(mut rec) = self.replay(index, stage, &keys)? {
-            // A log of an earlier version may lack them.
-            rec.variables = p.variables();
+        if let Some(rec) = self.replay(index, stage, &keys)? {
             let res = rec.runs.iter().map(|r| r.1.clone()).collect();
             self.history.push(rec.clone());
             self.laws.push(p.clone());
@@ -544,7 +543,6 @@ impl<'a> Calibrator<'a> {
             index,
             stage: stage.to_string(),
             parameters: p.micro(),
-            variables: p.variables(),
             runs: keys.into_iter().zip(results.iter().cloned()).collect(),
             responses,
             misfit,

@@ -232,10 +232,6 @@ pub struct EvaluationRecord {
     pub stage: String,
     /// Parameters, in the common micro-parameters.
     pub parameters: MicroParameters,
-    /// The calibration's variables of the family's parameters
-    /// ([`crate::model::CalibrationVariables`]).
-    #[serde(default)]
-    pub variables: [f64; 4],
     /// Runs (keys and results).
     pub runs: Vec<(String, CellResult)>,
     /// Responses.

@@ -65,7 +65,7 @@ impl Calibrator<'_> {
                     }
                     y[k] = v.ln();
                 }
-                let x = r.variables;
+                let x = self.laws[i].variables();
                 Some(([x[0], x[1], x[2]], y, i))
             })
             .collect()
